@@ -1,0 +1,62 @@
+"""The ``tofslam`` command: one sub-command per stage.
+
+Each stage's commands live in their own module here and are registered on the root app. The
+commands only parse arguments, call the stage's app function, print a summary and set the exit
+code; heavy imports happen inside the commands so ``tofslam --help`` is instant. Any
+:class:`~tofslam.errors.TofslamError` becomes a one-line ``error: ...`` and exit code 2.
+"""
+
+from __future__ import annotations
+
+import importlib
+import importlib.util
+import sys
+
+import typer
+
+app = typer.Typer(
+    name="tofslam",
+    help="Drone localization with a few fixed time-of-flight sensors: simulate, emulate, SLAM, evaluate.",
+    no_args_is_help=True,
+    add_completion=False,
+    pretty_exceptions_enable=False,
+)
+
+# The stage modules, in the order their commands appear in --help.
+_COMMAND_MODULES = ("world", "simulate", "layout", "emulate", "slam", "evaluate", "study")
+
+for _name in _COMMAND_MODULES:
+    if importlib.util.find_spec(f"tofslam.cli.{_name}") is None:  # DEV-ONLY guard, removed once all land
+        continue
+    importlib.import_module(f"tofslam.cli.{_name}").register(app)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Entry point: run the app, turning user errors into one line and exit code 2."""
+    from tofslam.errors import TofslamError
+
+    try:
+        app(args=argv, standalone_mode=False)
+    except TofslamError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        return 2
+    except typer.Exit as exc:
+        return int(exc.exit_code or 0)
+    except typer.Abort:
+        typer.echo("aborted", err=True)
+        return 130
+    except KeyboardInterrupt:
+        typer.echo("interrupted", err=True)
+        return 130
+    except Exception as exc:  # click usage errors
+        import click
+
+        if isinstance(exc, click.exceptions.ClickException):
+            exc.show()
+            return exc.exit_code
+        raise
+    return 0
+
+
+def run() -> None:  # pragma: no cover - console script shim
+    sys.exit(main())

@@ -1,0 +1,1 @@
+"""File formats: ROS bags (through rosbags), TUM trajectories, map files, output staging."""
