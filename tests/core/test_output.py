@@ -1,0 +1,40 @@
+"""Output folders appear whole or not at all."""
+
+from pathlib import Path
+
+import pytest
+
+from tofslam.errors import OutputExistsError
+from tofslam.io.output import staged_output_dir
+
+
+def test_success_renames_into_place(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    with staged_output_dir(out) as tmp:
+        assert tmp != out and tmp.parent == tmp_path
+        (tmp / "a.txt").write_text("x")
+        assert not out.exists()
+    assert (out / "a.txt").read_text() == "x"
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+
+
+def test_failure_leaves_nothing(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    with pytest.raises(RuntimeError):
+        with staged_output_dir(out) as tmp:
+            (tmp / "a.txt").write_text("x")
+            raise RuntimeError("boom")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_existing_refused_unless_force(tmp_path: Path) -> None:
+    out = tmp_path / "run"
+    out.mkdir()
+    (out / "old.txt").write_text("old")
+    with pytest.raises(OutputExistsError, match="--force"):
+        with staged_output_dir(out):
+            pass
+    with staged_output_dir(out, force=True) as tmp:
+        (tmp / "new.txt").write_text("new")
+    assert sorted(p.name for p in out.iterdir()) == ["new.txt"]
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
