@@ -38,3 +38,22 @@ def test_existing_refused_unless_force(tmp_path: Path) -> None:
         (tmp / "new.txt").write_text("new")
     assert sorted(p.name for p in out.iterdir()) == ["new.txt"]
     assert sorted(p.name for p in tmp_path.iterdir()) == ["run"]
+
+
+def test_outputs_get_plain_permissions(tmp_path: Path) -> None:
+    import os
+    import stat
+
+    from tofslam.config import atomic_write_text
+    from tofslam.io.output import default_mode
+
+    old = os.umask(0o022)
+    try:
+        assert default_mode(directory=True) == 0o755 and default_mode(directory=False) == 0o644
+    finally:
+        os.umask(old)
+    out = tmp_path / "run"
+    with staged_output_dir(out) as tmp:
+        atomic_write_text(tmp / "a.txt", "x")
+    assert stat.S_IMODE(os.stat(out).st_mode) == default_mode(directory=True)
+    assert stat.S_IMODE(os.stat(out / "a.txt").st_mode) == default_mode(directory=False)

@@ -7,12 +7,24 @@ end, so an interrupted or failed run never leaves a half-written recording or ru
 from __future__ import annotations
 
 import contextlib
+import os
 import shutil
 import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
 from tofslam.errors import OutputExistsError
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def default_mode(directory: bool) -> int:
+    """Permission bits a plainly created file or folder would get (mkstemp/mkdtemp use 0600/0700)."""
+    return (0o777 if directory else 0o666) & ~_umask()
 
 
 def check_output_path(out: Path, force: bool) -> None:
@@ -35,6 +47,7 @@ def staged_output_dir(out: Path, force: bool = False) -> Iterator[Path]:
     check_output_path(out, force)
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", suffix=".partial", dir=out.parent))
+    os.chmod(tmp, default_mode(directory=True))
     try:
         yield tmp
     except BaseException:
