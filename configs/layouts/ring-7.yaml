@@ -1,0 +1,42 @@
+# tofslam sensor layout. Frames tof_NN follow the sensor order; angles in degrees (REP 103:
+# positive pitch tilts the optical axis down), positions in metres in base_link.
+name: ring-7
+description: 'thesis reduced 2D layout (section 4.2.4): 7 sensors evenly on the horizontal plane'
+mode: 4x4-33ms-long
+body: {radius_m: 0.3, z_min_m: -0.15, z_max_m: 0.15}
+sensors:
+- name: ring_00
+  position_m: [0.05, 0.0, 0.0]
+  yaw_deg: 0.0
+  pitch_deg: 0.0
+  roll_deg: 0.0
+- name: ring_01
+  position_m: [0.031174, 0.039092, 0.0]
+  yaw_deg: 51.428571
+  pitch_deg: 0.0
+  roll_deg: 0.0
+- name: ring_02
+  position_m: [-0.011126, 0.048746, 0.0]
+  yaw_deg: 102.857143
+  pitch_deg: 0.0
+  roll_deg: 0.0
+- name: ring_03
+  position_m: [-0.045048, 0.021694, 0.0]
+  yaw_deg: 154.285714
+  pitch_deg: 0.0
+  roll_deg: 0.0
+- name: ring_04
+  position_m: [-0.045048, -0.021694, 0.0]
+  yaw_deg: -154.285714
+  pitch_deg: 0.0
+  roll_deg: 0.0
+- name: ring_05
+  position_m: [-0.011126, -0.048746, 0.0]
+  yaw_deg: -102.857143
+  pitch_deg: 0.0
+  roll_deg: 0.0
+- name: ring_06
+  position_m: [0.031174, -0.039092, 0.0]
+  yaw_deg: -51.428571
+  pitch_deg: 0.0
+  roll_deg: 0.0
