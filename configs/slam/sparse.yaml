@@ -1,0 +1,88 @@
+# 2D SLAM defaults for VL53L1X arrays at 2x2 or 1x1 zones per sensor.
+# The same values are built in (tofslam.slam.config.family_defaults); a --config file needs only the keys it changes.
+family: sparse
+seed: 0
+filter:
+  min_range_m: 0.05
+  max_hit_range_m: null
+  free_space_reach_m: null
+  min_z_m: -0.3
+  max_z_m: 0.3
+  voxel_size_m: 0.0
+  max_free_rays_per_scan: 400
+imu:
+  gravity_time_constant_s: 2.0
+  max_accel_deviation_ratio: 0.15
+  use_accelerometer_velocity: true
+  accel_noise_mps2: 1.0
+  accel_bias_walk_mps2_per_sqrt_s: 0.02
+  initial_velocity_sigma_mps: 0.3
+  initial_accel_bias_sigma_mps2: 0.2
+  max_gap_s: 0.1
+  rest_bias_window_s: 1.0
+  rest_max_rate_rad_s: 0.02
+  rest_max_accel_std_mps2: 0.2
+scan:
+  min_readings: 60
+  min_duration_s: 0.15
+  max_duration_s: 0.6
+  min_hits: 5
+surfaces:
+  enabled: true
+  max_link_distance_m: 0.5
+  max_link_time_s: 0.6
+  join_adjacent_zones: true
+grid:
+  resolution_m: 0.1
+  hit_probability: 0.62
+  miss_probability: 0.4
+  min_probability: 0.1
+  max_probability: 0.9
+  unknown_probability: 0.5
+  match_floor_probability: 0.1
+  free_ray_stop_probability: 0.6
+submaps:
+  num_scans: 40
+matcher:
+  occupied_space_weight: 1.0
+  translation_weight: 2.0
+  rotation_weight: 20.0
+  max_iterations: 20
+  degeneracy_ratio: 0.2
+  low_score: 0.45
+  max_unmapped_share: 0.5
+  max_innovation_chi2: 13.8
+  position_sigma_m: 0.03
+correlative:
+  mode: auto
+  linear_window_m: 0.2
+  angular_window_deg: 8.0
+  translation_delta_cost_weight: 0.1
+  rotation_delta_cost_weight: 0.1
+motion_filter:
+  max_time_s: 5.0
+  max_distance_m: 0.05
+  max_angle_deg: 1.0
+loop_closure:
+  enabled: true
+  sampling_ratio: 0.3
+  max_distance_m: 4.0
+  linear_window_m: 1.0
+  angular_window_deg: 15.0
+  min_score: 0.6
+  branch_and_bound_depth: 6
+  min_hits: 12
+  skip_degenerate: true
+  huber_k: 1.0
+  translation_sigma_m: 0.05
+  rotation_sigma_deg: 1.0
+  optimize_every_n_nodes: 30
+pose_graph:
+  intra_translation_sigma_m: 0.05
+  intra_rotation_sigma_deg: 1.0
+  degenerate_sigma_m: 0.5
+  odometry_translation_sigma_m: 0.1
+  odometry_rotation_sigma_deg: 0.5
+  max_iterations: 50
+output:
+  map_resolution_m: null

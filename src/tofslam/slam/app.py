@@ -1,0 +1,442 @@
+"""The slam stage: a recording in, a run folder out (``run_slam``).
+
+Reads the IMU and either the sparse ``/tof/points`` readings or the dense LIDAR clouds, picks
+the sensor-mode family's defaults, runs :class:`tofslam.slam.slam2d.Slam2D` and writes the run
+folder of ARCHITECTURE.md: trajectory.tum, map.pgm/yaml/png, config.yaml, layout.yaml,
+recording.txt, log.txt, quality.csv, and (when the recording has ground truth) the evaluation.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import shutil
+import time
+import tracemalloc
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from tofslam.config import atomic_write_text, model_to_yaml
+from tofslam.errors import SlamError, TofslamError
+from tofslam.geometry import Trajectory
+from tofslam.slam.config import SlamConfig, load_user_config, resolve_config
+from tofslam.slam.diagnostics import InputReport, analyse_imu, analyse_tof
+from tofslam.slam.imu import rest_gyro_bias, run_attitude_filter
+from tofslam.slam.readings import RangeRays, dense_cloud_rays, estimate_reach, iter_cycles, tof_rays
+from tofslam.slam.slam2d import Slam2D, SlamOutput
+
+Progress = Callable[[float], None]
+
+
+@dataclass(frozen=True)
+class SlamResult:
+    """Outcome of a SLAM run.
+
+    Attributes:
+        run_dir: the run folder (None when no output was requested).
+        family: the config family used.
+        config: the effective config.
+        output: the core's output (trajectory, map, nodes).
+        flight_duration_s: span of the data processed; processing_s: wall time of the SLAM itself
+            (reading the bag excluded); realtime_factor: flight_duration_s / processing_s.
+        low_quality_share, degenerate_share: shares of nodes flagged.
+        report: what the inputs looked like (log.txt).
+        metrics: the evaluation result when the recording had ground truth, else None.
+    """
+
+    run_dir: Path | None
+    family: str
+    config: SlamConfig
+    output: SlamOutput
+    flight_duration_s: float
+    processing_s: float
+    read_s: float
+    realtime_factor: float
+    low_quality_share: float
+    degenerate_share: float
+    report: InputReport
+    metrics: Any = None
+    files: dict[str, str] = field(default_factory=dict)
+
+    @property
+    def trajectory(self) -> Trajectory:
+        return self.output.trajectory
+
+
+def _detect_family_tof(tof) -> str:
+    zones = int(tof.zone.max()) + 1 if len(tof) else 1
+    return "multizone" if zones >= 9 else "sparse"
+
+
+def _config_for(config, family: str) -> SlamConfig:
+    if config is None:
+        return resolve_config(None, family)
+    if isinstance(config, SlamConfig):
+        if config.family != "auto":
+            return config
+        return resolve_config(config.model_dump(mode="json", exclude_defaults=True), family)
+    if isinstance(config, dict):
+        return resolve_config(config, family)
+    data, source, lines = load_user_config(Path(config))
+    return resolve_config(data, family, source, lines)
+
+
+class _Inputs:
+    """Uniform access to a bag recording or an in-memory synthetic flight."""
+
+    def __init__(self, recording) -> None:
+        from tofslam.slam.synthetic import SyntheticFlight
+
+        self.synthetic = isinstance(recording, SyntheticFlight)
+        if self.synthetic:
+            self.rec = recording
+            self.source = "synthetic flight (in memory)"
+            self.folder = None
+            return
+        from tofslam.io.bag import Recording, open_recording
+
+        self.rec = recording if isinstance(recording, Recording) else open_recording(Path(recording))
+        self.folder = self.rec.folder
+        self.source = str((self.rec.folder or self.rec.bag_path).resolve())
+
+    def has_imu(self) -> bool:
+        if self.synthetic:
+            return self.rec.imu is not None and len(self.rec.imu) > 0
+        from tofslam.io.bag import TOPIC_IMU
+
+        return self.rec.count(TOPIC_IMU) > 0
+
+    def imu(self):
+        return self.rec.imu if self.synthetic else self.rec.imu()
+
+    def has_tof(self) -> bool:
+        if self.synthetic:
+            return self.rec.tof is not None
+        from tofslam.io.bag import TOPIC_TOF
+
+        return self.rec.count(TOPIC_TOF) > 0
+
+    def has_dense(self) -> bool:
+        if self.synthetic:
+            return self.rec.dense is not None
+        from tofslam.io.bag import TOPIC_LIDAR_BOTTOM, TOPIC_LIDAR_TOP
+
+        return self.rec.count(TOPIC_LIDAR_TOP) > 0 or self.rec.count(TOPIC_LIDAR_BOTTOM) > 0
+
+    def dense_topics_and_count(self) -> tuple[list[str], int]:
+        if self.synthetic:
+            return sorted({t for t, _ in self.rec.dense}), len(self.rec.dense)
+        from tofslam.io.bag import TOPIC_LIDAR_BOTTOM, TOPIC_LIDAR_TOP
+
+        topics = [t for t in (TOPIC_LIDAR_TOP, TOPIC_LIDAR_BOTTOM) if self.rec.count(t) > 0]
+        return topics, sum(self.rec.count(t) for t in topics)
+
+    def iter_dense(self, topics):
+        return iter(self.rec.dense) if self.synthetic else self.rec.iter_dense_clouds(topics)
+
+    def tof(self):
+        return self.rec.tof if self.synthetic else self.rec.tof_points()
+
+    def tf_static(self) -> dict:
+        return self.rec.tf_static if self.synthetic else self.rec.tf_static()
+
+    def ground_truth(self) -> Trajectory | None:
+        return self.rec.ground_truth if self.synthetic else self.rec.ground_truth()
+
+    def topics_text(self) -> str:
+        if self.synthetic:
+            return "synthetic"
+        return ", ".join(sorted(self.rec.topics)) or "none"
+
+
+def _attitude(imu, cfg: SlamConfig, report: InputReport):
+    c = cfg.imu
+    bias = rest_gyro_bias(imu.stamps_ns, imu.angular_velocity_xyz, imu.linear_acceleration_xyz, c.rest_bias_window_s,
+                          c.rest_max_rate_rad_s, c.rest_max_accel_std_mps2)
+    if bias is not None:
+        report.lines.append(f"gyro bias at rest (first {c.rest_bias_window_s:g} s): "
+                            + ", ".join(f"{b:.5f}" for b in bias) + " rad/s, subtracted")
+    elif c.rest_bias_window_s > 0:
+        report.lines.append(f"the drone was not at rest in the first {c.rest_bias_window_s:g} s: gyro bias not estimated")
+    return run_attitude_filter(imu.stamps_ns, imu.angular_velocity_xyz, imu.linear_acceleration_xyz,
+                               c.gravity_time_constant_s, c.max_accel_deviation_ratio, c.max_gap_s, bias)
+
+
+def _run_sparse(inp: _Inputs, config, report: InputReport, progress: Progress | None):
+    t_read = time.perf_counter()
+    tof = inp.tof()
+    imu = inp.imu()
+    tf = inp.tf_static()
+    read_s = time.perf_counter() - t_read
+    if len(tof) == 0:
+        raise SlamError(f"{inp.source}: /tof/points holds no zone readings")
+    family = _detect_family_tof(tof)
+    cfg = _config_for(config, family)
+    t_start = time.perf_counter()
+    t0 = int(min(tof.stamps_ns[0], imu.stamps_ns[0]))
+    t_end = int(max(tof.stamps_ns[-1], imu.stamps_ns[-1]))
+    analyse_imu(imu.stamps_ns, cfg.imu.max_gap_s, t0, report)
+    analyse_tof(tof, t0, t_end, report)
+    reach = estimate_reach(tof.ranges_m, tof.status == 0, cfg.filter.free_space_reach_m, cfg.filter.max_hit_range_m)
+    report.lines.append(
+        f"reach {reach.reach_m:.3f} m; valid readings at or beyond {reach.max_hit_range_m:.3f} m are free space "
+        f"({reach.clamped_share * 100:.1f} % of valid readings sit at the reach)"
+    )
+    rays, missing = tof_rays(tof, tf, reach, cfg.filter.min_range_m)
+    if missing:
+        report.warn(f"no tf_static frame tof_NN for sensors {missing}: their mount point is taken as base_link's origin")
+    n_hits = int(rays.is_hit.sum())
+    if n_hits == 0:
+        raise SlamError(f"{inp.source}: no valid range readings (every reading has no target or is out of range)")
+    track = _attitude(imu, cfg, report)
+    inside = (rays.stamps_ns >= imu.stamps_ns[0]) & (rays.stamps_ns <= imu.stamps_ns[-1])
+    if not np.all(inside):
+        report.warn(f"{int(np.sum(~inside))} readings outside the IMU's time span were skipped")
+        rays = rays.take(inside)
+    n_zones = int(tof.zone.max()) + 1
+    side = int(round(n_zones**0.5))
+    slam = Slam2D(cfg, track, side if side * side == n_zones else None)
+    cycles = list(iter_cycles(rays))
+    for i, cyc in enumerate(cycles):
+        slam.add_cycle(cyc)
+        if progress is not None and i % 50 == 0:
+            progress(i / max(len(cycles), 1))
+    out = slam.finish()
+    if progress is not None:
+        progress(1.0)
+    span = (rays.stamps_ns[-1] - rays.stamps_ns[0]) * 1e-9 if len(rays) else 0.0
+    return cfg, out, float(span), time.perf_counter() - t_start, read_s
+
+
+def _run_dense(inp: _Inputs, config, report: InputReport, progress: Progress | None):
+    cfg = _config_for(config, "dense")
+    t_read = time.perf_counter()
+    imu = inp.imu()
+    tf = inp.tf_static()
+    read_s = time.perf_counter() - t_read
+    analyse_imu(imu.stamps_ns, cfg.imu.max_gap_s, int(imu.stamps_ns[0]), report)
+    track = _attitude(imu, cfg, report)
+    topics, total = inp.dense_topics_and_count()
+    frames: dict[str, np.ndarray] = {}
+    slam = Slam2D(cfg, track)
+    pending: list[RangeRays] = []
+    pending_stamp = None
+    reach = cfg.filter.free_space_reach_m
+    first_ns = last_ns = None
+    n_hits = 0
+    processing = 0.0
+    t_io = time.perf_counter()
+    for i, (_topic, cloud) in enumerate(inp.iter_dense(topics)):
+        t_c = time.perf_counter()
+        read_s += t_c - t_io
+        if cloud.stamp_ns < imu.stamps_ns[0] or cloud.stamp_ns > imu.stamps_ns[-1]:
+            t_io = time.perf_counter()
+            continue
+        if cloud.frame_id not in frames:
+            st = tf.get(cloud.frame_id)
+            if st is None:
+                report.warn(f"no tf_static frame for {cloud.frame_id}: taken as base_link")
+                frames[cloud.frame_id] = np.eye(4)
+            else:
+                frames[cloud.frame_id] = st.matrix()
+        if reach is None:
+            # The reach of the LIDAR: where rays without a return are put (Gazebo convention).
+            no_ret = ~np.isfinite(cloud.ranges_m)
+            if np.any(no_ret):
+                reach = float(np.median(np.linalg.norm(cloud.points_xyz[no_ret], axis=-1)))
+            else:
+                reach = float(np.nanmax(cloud.ranges_m)) + 1e-3
+            report.lines.append(f"dense LIDAR reach {reach:.2f} m")
+        max_hit = min(reach, cfg.filter.max_hit_range_m or np.inf)
+        tilt = track.tilt_at(np.array([cloud.stamp_ns]))[0]
+        rays = dense_cloud_rays(cloud, frames[cloud.frame_id], tilt, cfg.filter.min_z_m, cfg.filter.max_z_m,
+                                cfg.filter.min_range_m, max_hit)
+        n_hits += int(rays.is_hit.sum())
+        first_ns = cloud.stamp_ns if first_ns is None else first_ns
+        last_ns = cloud.stamp_ns
+        if pending_stamp is not None and cloud.stamp_ns != pending_stamp and pending:
+            slam.add_cycle(RangeRays.concatenate(pending))
+            pending = []
+        pending.append(rays)
+        pending_stamp = cloud.stamp_ns
+        if progress is not None and i % 100 == 0:
+            progress(i / max(total, 1))
+        t_io = time.perf_counter()
+        processing += t_io - t_c
+    t_c = time.perf_counter()
+    if pending:
+        slam.add_cycle(RangeRays.concatenate(pending))
+    if n_hits == 0:
+        raise SlamError(f"{inp.source}: no LIDAR ray hit anything within the z band and range limits")
+    out = slam.finish()
+    processing += time.perf_counter() - t_c
+    if progress is not None:
+        progress(1.0)
+    span = (last_ns - first_ns) * 1e-9 if first_ns is not None else 0.0
+    return cfg, out, float(span), processing, read_s
+
+
+def _quality_csv(out: SlamOutput) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(["t", "x", "y", "yaw", "score", "degeneracy_ratio", "degenerate", "low_quality", "flags",
+                "correlative", "n_hits", "n_free"])
+    for n, p in zip(out.nodes, out.poses_xy_yaw):
+        w.writerow([
+            f"{n.stamp_ns // 1_000_000_000}.{n.stamp_ns % 1_000_000_000:09d}", f"{p[0]:.4f}", f"{p[1]:.4f}", f"{p[2]:.5f}",
+            "" if np.isnan(n.score) else f"{n.score:.4f}",
+            "" if np.isnan(n.degeneracy_ratio) else f"{n.degeneracy_ratio:.4f}",
+            int(n.degenerate), int(n.low_quality), "|".join(n.flags), int(n.used_correlative),
+            len(n.scan.hits_xy), len(n.scan.free_ends_xy),
+        ])
+    return buf.getvalue()
+
+
+def _low_quality_stretches(out: SlamOutput, t0: int) -> list[str]:
+    lines = []
+    flags = np.array([n.low_quality for n in out.nodes])
+    stamps = np.array([n.stamp_ns for n in out.nodes])
+    i = 0
+    while i < len(flags):
+        if flags[i]:
+            j = i
+            while j + 1 < len(flags) and flags[j + 1]:
+                j += 1
+            reasons = sorted({f for n in out.nodes[i : j + 1] for f in n.flags})
+            lines.append(f"low tracking quality {(stamps[i] - t0) * 1e-9:.2f}-{(stamps[j] - t0) * 1e-9:.2f} s "
+                         f"({j - i + 1} nodes: {', '.join(reasons)})")
+            i = j + 1
+        else:
+            i += 1
+    return lines
+
+
+def run_slam(
+    recording,
+    config: SlamConfig | Path | dict | None = None,
+    out_dir: Path | None = None,
+    force: bool = False,
+    progress: Progress | None = None,
+    evaluate_ground_truth: bool = True,
+    dim: str = "2d",
+) -> SlamResult:
+    """Run the 2D SLAM on a recording and (if ``out_dir``) write a run folder.
+
+    Args:
+        recording: recording folder or bag path, an open :class:`tofslam.io.bag.Recording`, or a
+            :class:`tofslam.slam.synthetic.SyntheticFlight`.
+        config: a SlamConfig, a YAML path or a dict of the keys to change (merged over the
+            family's defaults), or None for the defaults of the family found in the recording.
+        out_dir: run folder to create (written under a temporary name, renamed at the end).
+        force: replace an existing run folder.
+        progress: called with the share of the input processed (0..1).
+        evaluate_ground_truth: evaluate at once when the recording has ground truth.
+        dim: "2d" (only 2D is implemented).
+
+    Raises:
+        SlamError: no IMU, no range data, no valid reading; 3D requested.
+        ConfigError: invalid config. BagError: unreadable recording. OutputExistsError.
+    """
+    if dim != "2d":
+        raise SlamError(f"--dim {dim}: 3D SLAM is not implemented yet (use --dim 2d)")
+    if out_dir is not None:
+        from tofslam.io.output import check_output_path
+
+        check_output_path(Path(out_dir), force)
+    inp = _Inputs(recording)
+    if not inp.has_imu():
+        raise SlamError(f"{inp.source}: no IMU data on /imu (topics: {inp.topics_text()}); the 2D SLAM needs the IMU")
+    report = InputReport()
+    report.lines.append(f"recording: {inp.source}")
+    if inp.has_tof():
+        cfg, out, span, proc_s, read_s = _run_sparse(inp, config, report, progress)
+        kind = "sparse (/tof/points)"
+    elif inp.has_dense():
+        cfg, out, span, proc_s, read_s = _run_dense(inp, config, report, progress)
+        kind = "dense (/lidar/top, /lidar/bottom)"
+    else:
+        raise SlamError(f"{inp.source}: no range data (/tof/points or /lidar/top, /lidar/bottom); topics: {inp.topics_text()}")
+    nodes = out.nodes
+    low = float(np.mean([n.low_quality for n in nodes]))
+    deg = float(np.mean([n.degenerate for n in nodes]))
+    t0 = int(nodes[0].stamp_ns)
+    report.lines.insert(1, f"input: {kind}; config family: {cfg.family}")
+    report.lines.append(
+        f"SLAM: {len(nodes)} nodes, {out.n_submaps} submaps, {out.n_loop_closures} loop closures "
+        f"from {out.n_searches} searches, {out.n_optimizations} optimizations"
+    )
+    report.lines.append(f"nodes low quality: {low * 100:.1f} %, degenerate (corridor-like): {deg * 100:.1f} %")
+    report.lines.extend(_low_quality_stretches(out, t0))
+    rtf = span / proc_s if proc_s > 0 else float("inf")
+    report.lines.append(f"processed {span:.1f} s of data in {proc_s:.2f} s ({rtf:.1f}x real time; reading {read_s:.2f} s)")
+    result = SlamResult(None, cfg.family, cfg, out, span, proc_s, read_s, rtf, low, deg, report)
+    if out_dir is None:
+        return result
+    return _write_run(result, inp, Path(out_dir), force, evaluate_ground_truth)
+
+
+def _write_run(result: SlamResult, inp: _Inputs, out_dir: Path, force: bool, evaluate_ground_truth: bool) -> SlamResult:
+    from tofslam.io.output import staged_output_dir
+
+    files: dict[str, str] = {}
+    metrics = None
+    out = result.output
+    with staged_output_dir(out_dir, force) as tmp:
+        from tofslam.io.maps import write_occupancy_map
+        from tofslam.io.tum import write_tum
+
+        write_tum(tmp / "trajectory.tum", out.trajectory)
+
+        write_occupancy_map(tmp / "map", out.map_probability, out.map_resolution_m, out.map_origin_xy)
+        atomic_write_text(tmp / "config.yaml", model_to_yaml(result.config))
+        if inp.folder is not None and (Path(inp.folder) / "layout.yaml").is_file():
+            shutil.copyfile(Path(inp.folder) / "layout.yaml", tmp / "layout.yaml")
+        atomic_write_text(tmp / "recording.txt", inp.source + "\n")
+        atomic_write_text(tmp / "quality.csv", _quality_csv(out))
+        gt = inp.ground_truth() if evaluate_ground_truth else None
+        log_lines = list(result.report.lines)
+        atomic_write_text(tmp / "log.txt", "\n".join(log_lines) + "\n")
+    # Evaluate the finished run folder (so metrics.json names the real folder); evaluate writes
+    # its own files atomically, and the SLAM outputs are already complete if it fails.
+    if gt is not None:
+        metrics, lines = _evaluate_into(out_dir, gt)
+        log_lines.extend(lines)
+        atomic_write_text(out_dir / "log.txt", "\n".join(log_lines) + "\n")
+    files = {p.name: str(out_dir / p.name) for p in sorted(out_dir.iterdir())}
+    return SlamResult(out_dir, result.family, result.config, out, result.flight_duration_s, result.processing_s,
+                      result.read_s, result.realtime_factor, result.low_quality_share, result.degenerate_share,
+                      result.report, metrics, files)
+
+
+def _evaluate_into(run_dir: Path, gt: Trajectory) -> tuple[Any, list[str]]:
+    """Evaluate ``run_dir`` against ``gt`` with tofslam.evaluate: (result or None, log lines)."""
+    try:
+        from tofslam.evaluate import evaluate
+    except ImportError:
+        return None, ["ground truth present but tofslam.evaluate is not available: not evaluated"]
+    try:
+        metrics = evaluate(run_dir, ground_truth=gt, dim="2d")
+    except TofslamError as exc:
+        return None, [f"evaluation failed: {exc}"]
+    th = metrics.thesis
+    ate = metrics.standard.ate_se3_m
+    ate_txt = f"{ate.rmse * 100:.1f} cm" if ate is not None else "n/a"
+    return metrics, [
+        f"evaluation: thesis cumulated RMS {th.cumulated_rms_error_m * 100:.1f} cm "
+        f"(x {th.rms_error_x_m * 100:.1f}, y {th.rms_error_y_m * 100:.1f}); ATE {ate_txt}"
+    ]
+
+
+def peak_memory_of(fn: Callable[[], Any]) -> tuple[Any, float]:
+    """Run ``fn`` under tracemalloc; return (its result, peak traced MB)."""
+    tracemalloc.start()
+    try:
+        value = fn()
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    return value, peak / 1e6

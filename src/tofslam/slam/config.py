@@ -1,0 +1,296 @@
+"""Configuration of the 2D SLAM: one strict model, defaults per sensor-mode family.
+
+Families (chosen from the recording with ``family: auto``; never per dataset):
+
+* ``dense``: the simulated dense LIDAR pair (the thesis's "unfiltered" row).
+* ``multizone``: VL53L1X arrays at 4x4 or 3x3 zones per sensor.
+* ``sparse``: 2x2 or 1x1 zones per sensor (a dozen readings per read-out cycle).
+
+A user config (``--config FILE.yaml``) holds only the keys it changes; it is merged over the
+family's defaults and validated strictly (an unknown key is an error naming it and its line).
+The effective config is written into every run folder.
+"""
+
+from __future__ import annotations
+
+import copy
+from pathlib import Path
+from typing import Any, Literal
+
+from pydantic import Field, model_validator
+
+from tofslam.config import StrictModel, read_yaml, validate_model
+from tofslam.errors import ConfigError
+
+Family = Literal["dense", "multizone", "sparse"]
+
+
+class RangeFilterConfig(StrictModel):
+    """Which readings enter a scan (Cartographer's min/max range and min_z/max_z)."""
+
+    min_range_m: float = Field(0.05, ge=0.0, description="readings closer than this are dropped")
+    max_hit_range_m: float | None = Field(
+        None, gt=0.0,
+        description="readings at or beyond this add free space only; null = the sensors' reach found in the recording",
+    )
+    free_space_reach_m: float | None = Field(
+        None, gt=0.0, description="length of the free-space ray of a no-target reading; null = the reach found in the recording"
+    )
+    min_z_m: float = Field(-0.3, description="points lower than this relative to the drone (gravity-aligned) are floor hits, dropped")
+    max_z_m: float = Field(0.3, description="points higher than this relative to the drone are ceiling hits, dropped")
+    voxel_size_m: float = Field(0.0, ge=0.0, description="2D voxel filter of the hits of one scan (0 = off; used for dense clouds)")
+    max_free_rays_per_scan: int = Field(400, ge=0, description="free-space-only rays kept per scan (evenly sub-sampled)")
+
+    @model_validator(mode="after")
+    def _check(self) -> RangeFilterConfig:
+        if self.min_z_m >= self.max_z_m:
+            raise ValueError(f"min_z_m ({self.min_z_m}) must be below max_z_m ({self.max_z_m})")
+        return self
+
+
+class ImuConfig(StrictModel):
+    """Attitude filter and motion prediction (Cartographer's ImuTracker + PoseExtrapolator)."""
+
+    gravity_time_constant_s: float = Field(
+        2.0, gt=0.0, description="complementary filter: how slowly the accelerometer corrects roll/pitch"
+    )
+    max_accel_deviation_ratio: float = Field(
+        0.15, gt=0.0, description="accelerometer not used for gravity when |f| differs from g by more than this share"
+    )
+    use_accelerometer_velocity: bool = Field(
+        True, description="propagate horizontal velocity with the accelerometer between scans (else constant velocity)"
+    )
+    accel_noise_mps2: float = Field(
+        1.0, gt=0.0, description="motion filter: white horizontal acceleration noise (IMU noise, tilt error, model error)"
+    )
+    accel_bias_walk_mps2_per_sqrt_s: float = Field(
+        0.02, ge=0.0, description="motion filter: random walk of the horizontal accelerometer bias (tilt error)"
+    )
+    initial_velocity_sigma_mps: float = Field(0.3, gt=0.0, description="motion filter: initial velocity uncertainty")
+    initial_accel_bias_sigma_mps2: float = Field(0.2, gt=0.0, description="motion filter: initial bias uncertainty")
+    max_gap_s: float = Field(0.1, gt=0.0, description="IMU gaps longer than this are logged and mark the scans they touch")
+    rest_bias_window_s: float = Field(
+        1.0, ge=0.0, description="gyro bias = mean rate over the first this-many seconds if the drone is at rest then (0 = off)"
+    )
+    rest_max_rate_rad_s: float = Field(0.02, gt=0.0, description="at rest: mean gyro rate on every axis below this")
+    rest_max_accel_std_mps2: float = Field(0.2, gt=0.0, description="at rest: accelerometer std below this")
+
+
+class ScanConfig(StrictModel):
+    """How many read-out cycles form one scan."""
+
+    min_readings: int = Field(60, ge=3, description="accumulate read-out cycles until a scan holds this many readings")
+    min_duration_s: float = Field(0.15, ge=0.0, description="and spans at least this long (several cycles of fast sensors)")
+    max_duration_s: float = Field(0.6, gt=0.0, description="but never longer than this")
+    min_hits: int = Field(6, ge=3, description="a scan with fewer hits is not matched (prediction only, low quality)")
+
+
+class SurfaceConfig(StrictModel):
+    """Surface completion for sparse zones: hits likely on one wall are joined by hit samples.
+
+    A fixed zone sweeps along a wall as the drone moves, and horizontally adjacent zones of one
+    sensor see neighbouring stretches of the same wall; a submap holding only the isolated hit
+    cells would pull every new scan back onto the old dots (the matcher's minimum sits at
+    "no motion"). Joining consecutive hits of one zone, and hits of adjacent zones in one
+    read-out, with hit samples makes walls continuous in the grid.
+    """
+
+    enabled: bool = True
+    max_link_distance_m: float = Field(0.5, gt=0.0, description="hits farther apart are not joined (doorways, corners)")
+    max_link_time_s: float = Field(0.6, gt=0.0, description="consecutive hits of one zone further apart in time are not joined")
+    join_adjacent_zones: bool = Field(True, description="also join horizontally adjacent zones of one sensor in one read-out")
+
+
+class GridConfig(StrictModel):
+    """Probability grid of a submap (Cartographer's probability_grid_range_data_inserter)."""
+
+    resolution_m: float = Field(0.1, gt=0.0)
+    hit_probability: float = Field(0.62, gt=0.5, lt=1.0)
+    miss_probability: float = Field(0.4, gt=0.0, lt=0.5)
+    min_probability: float = Field(0.1, gt=0.0, lt=0.5)
+    max_probability: float = Field(0.9, gt=0.5, lt=1.0)
+    unknown_probability: float = Field(
+        0.5, gt=0.0, lt=1.0,
+        description="what the matcher sees in unobserved cells: 0.5 = neutral, so observed free space (below 0.5) repels points",
+    )
+    match_floor_probability: float = Field(
+        0.1, gt=0.0, lt=1.0,
+        description="the matchers see max(p, this); 0.5 would make free and unknown alike (measured worse: free space disambiguates)",
+    )
+    free_ray_stop_probability: float = Field(
+        0.6, gt=0.5, lt=1.0, description="a no-target ray stops at a cell already believed occupied above this"
+    )
+
+
+class SubmapConfig(StrictModel):
+    num_scans: int = Field(40, ge=2, description="scans inserted into a submap before the next one starts (two overlap)")
+
+
+class MatcherConfig(StrictModel):
+    """Least-squares scan matcher on the smooth grid (Cartographer's ceres_scan_matcher)."""
+
+    occupied_space_weight: float = Field(1.0, gt=0.0)
+    translation_weight: float = Field(2.0, ge=0.0, description="pull toward the predicted position, per metre")
+    rotation_weight: float = Field(20.0, ge=0.0, description="pull toward the IMU-predicted yaw, per radian")
+    max_iterations: int = Field(20, ge=1)
+    degeneracy_ratio: float = Field(
+        0.2, ge=0.0, lt=1.0, description="min/max eigenvalue of the translation information below which a direction is degenerate"
+    )
+    low_score: float = Field(0.45, ge=0.0, le=1.0, description="a match scoring below this marks a low-quality node")
+    max_unmapped_share: float = Field(
+        0.5, gt=0.0, le=1.0, description="a scan with more of its hits in never-observed cells is flagged (drift risk)"
+    )
+    max_innovation_chi2: float = Field(
+        13.8, gt=0.0, description="a match farther from the IMU prediction than this chi^2 (2 dof; 13.8 = 0.1 %) is flagged"
+    )
+    position_sigma_m: float = Field(
+        0.03, gt=0.0, description="motion filter: std of a matched position along its best-constrained direction"
+    )
+
+
+class CorrelativeConfig(StrictModel):
+    """Real-time correlative search before least squares (Olson 2009)."""
+
+    mode: Literal["auto", "always", "never"] = Field(
+        "auto", description="auto = when the prediction is uncertain (start, gaps, low previous score)"
+    )
+    linear_window_m: float = Field(0.2, gt=0.0)
+    angular_window_deg: float = Field(8.0, gt=0.0)
+    translation_delta_cost_weight: float = Field(0.1, ge=0.0)
+    rotation_delta_cost_weight: float = Field(0.1, ge=0.0)
+
+
+class MotionFilterConfig(StrictModel):
+    """A scan is inserted into the submaps only after this much motion (Cartographer's motion_filter)."""
+
+    max_time_s: float = Field(5.0, gt=0.0)
+    max_distance_m: float = Field(0.05, ge=0.0)
+    max_angle_deg: float = Field(1.0, ge=0.0)
+
+
+class LoopClosureConfig(StrictModel):
+    """Constraints of nodes against finished submaps by branch-and-bound search (Hess et al. 2016)."""
+
+    enabled: bool = True
+    sampling_ratio: float = Field(0.3, gt=0.0, le=1.0, description="share of node/submap pairs searched")
+    max_distance_m: float = Field(4.0, gt=0.0, description="only submaps whose centre is this close to the node's estimate")
+    linear_window_m: float = Field(1.0, gt=0.0)
+    angular_window_deg: float = Field(15.0, gt=0.0)
+    min_score: float = Field(0.6, gt=0.0, lt=1.0)
+    branch_and_bound_depth: int = Field(6, ge=1, le=10)
+    min_hits: int = Field(20, ge=3, description="nodes with fewer hits are not searched")
+    skip_degenerate: bool = Field(True, description="do not search nodes whose scan is degenerate (corridor aliasing)")
+    huber_k: float = Field(1.0, gt=0.0, description="robust kernel threshold in standard deviations")
+    translation_sigma_m: float = Field(0.05, gt=0.0)
+    rotation_sigma_deg: float = Field(1.0, gt=0.0)
+    optimize_every_n_nodes: int = Field(30, ge=0, description="0 = optimize only at the end")
+
+
+class PoseGraphConfig(StrictModel):
+    """Sparse pose graph (gtsam Pose2 factors) that ties nodes and submaps together."""
+
+    intra_translation_sigma_m: float = Field(0.05, gt=0.0, description="node-in-submap constraints from local SLAM")
+    intra_rotation_sigma_deg: float = Field(1.0, gt=0.0)
+    degenerate_sigma_m: float = Field(0.5, gt=0.0, description="along a degenerate direction, intra constraints are this loose")
+    odometry_translation_sigma_m: float = Field(0.1, gt=0.0, description="between consecutive nodes, per node")
+    odometry_rotation_sigma_deg: float = Field(0.5, gt=0.0, description="gyro yaw between consecutive nodes")
+    max_iterations: int = Field(50, ge=1)
+
+
+class OutputConfig(StrictModel):
+    map_resolution_m: float | None = Field(None, gt=0.0, description="resolution of map.pgm; null = the grid resolution")
+
+
+class SlamConfig(StrictModel):
+    """Everything the 2D SLAM reads. Every key is used; unknown keys are errors."""
+
+    family: Family | Literal["auto"] = "auto"
+    seed: int = Field(0, description="seeds the loop-closure sampling")
+    filter: RangeFilterConfig = RangeFilterConfig()
+    imu: ImuConfig = ImuConfig()
+    scan: ScanConfig = ScanConfig()
+    surfaces: SurfaceConfig = SurfaceConfig()
+    grid: GridConfig = GridConfig()
+    submaps: SubmapConfig = SubmapConfig()
+    matcher: MatcherConfig = MatcherConfig()
+    correlative: CorrelativeConfig = CorrelativeConfig()
+    motion_filter: MotionFilterConfig = MotionFilterConfig()
+    loop_closure: LoopClosureConfig = LoopClosureConfig()
+    pose_graph: PoseGraphConfig = PoseGraphConfig()
+    output: OutputConfig = OutputConfig()
+
+
+# Family defaults: only what differs from the model defaults above (which are the multizone ones).
+FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
+    "multizone": {},
+    "dense": {
+        # The thesis's dense settings (section 4.2.1.1): z band -0.10..0.50 m, min range 0.4 m;
+        # a voxel filter; 5 cm cells (after the z band only a few hundred rays per sweep remain,
+        # so the multizone hit/miss updates measured better than Cartographer's 0.55/0.49).
+        "filter": {"min_range_m": 0.3, "min_z_m": -0.1, "max_z_m": 0.5, "voxel_size_m": 0.1, "max_free_rays_per_scan": 150},
+        "scan": {"min_readings": 100, "min_duration_s": 0.03, "max_duration_s": 0.1, "min_hits": 20},
+        "surfaces": {"enabled": False},
+        "grid": {"resolution_m": 0.05},
+        "submaps": {"num_scans": 90},
+        "matcher": {"translation_weight": 1.0, "rotation_weight": 10.0, "low_score": 0.5},
+        "loop_closure": {"min_score": 0.65, "optimize_every_n_nodes": 90},
+    },
+    "sparse": {
+        # A dozen readings per cycle: the multizone settings measured best (a coarser grid and
+        # stronger priors, the thesis's remedy in 4.2.1.4, measured worse here); only the
+        # minimum hit counts are lower.
+        "scan": {"min_hits": 5},
+        "loop_closure": {"min_hits": 12},
+    },
+}
+
+
+def _deep_merge(base: dict, over: dict) -> dict:
+    out = copy.deepcopy(base)
+    for k, v in over.items():
+        if isinstance(v, dict) and isinstance(out.get(k), dict):
+            out[k] = _deep_merge(out[k], v)
+        else:
+            out[k] = copy.deepcopy(v)
+    return out
+
+
+def family_defaults(family: str) -> SlamConfig:
+    """The default config of a sensor-mode family."""
+    if family not in FAMILY_OVERRIDES:
+        raise ConfigError(f"slam family '{family}': expected one of {sorted(FAMILY_OVERRIDES)}")
+    data = _deep_merge(SlamConfig().model_dump(mode="json"), FAMILY_OVERRIDES[family])
+    data["family"] = family
+    return SlamConfig.model_validate(data)
+
+
+def resolve_config(user: dict | None, family: str, source: str = "config", lines: dict | None = None) -> SlamConfig:
+    """Merge a user's partial config over the family defaults and validate it.
+
+    Args:
+        user: parsed YAML mapping (only the keys to change), or None.
+        family: the detected family; a ``family`` key in ``user`` other than ``auto`` wins.
+        source: names the file in errors.
+
+    Raises:
+        ConfigError: not a mapping, unknown key or invalid value (names the key and line).
+    """
+    user = {} if user is None else user
+    if not isinstance(user, dict):
+        raise ConfigError(f"{source}: expected a mapping of SLAM settings, got {type(user).__name__}")
+    # Validate the user's keys alone first so errors name their lines, not merged values.
+    validate_model(SlamConfig, user, source, lines)
+    chosen = user.get("family", "auto")
+    fam = family if chosen in (None, "auto") else chosen
+    base = family_defaults(fam).model_dump(mode="json")
+    merged = _deep_merge(base, {k: v for k, v in user.items() if k != "family"})
+    merged["family"] = fam
+    return validate_model(SlamConfig, merged, source, lines)
+
+
+def load_user_config(path: Path | None) -> tuple[dict | None, str, dict | None]:
+    """Read a user's SLAM YAML (None = no file): (data, source name, line map)."""
+    if path is None:
+        return None, "config", None
+    data, lines = read_yaml(Path(path))
+    return data, str(path), lines

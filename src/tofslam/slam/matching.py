@@ -1,0 +1,327 @@
+"""Scan-to-grid matching: smooth least squares, real-time correlative search, degeneracy.
+
+* :func:`match_least_squares` is Cartographer's Ceres scan matcher (Hess et al. 2016, eq. (CS)):
+  minimise ``sum_i (w_occ/sqrt(N) * (1 - P_smooth(T p_i)))^2 + (w_t |t - t0|)^2 + (w_r (th - th0))^2``
+  over the 2D pose T = (x, y, th), with P_smooth the bicubic (Catmull-Rom, as Ceres'
+  ``BiCubicInterpolator``) interpolation of the cell probabilities. There is no Ceres for
+  Python, so this is a hand-written Levenberg-Marquardt in numba on the 3x3 normal equations.
+* :func:`match_correlative` is the real-time correlative matcher (Olson 2009; Cartographer's
+  ``RealTimeCorrelativeScanMatcher2D``): exhaustive search over a window of poses, scored by the
+  mean cell probability with a penalty on distance from the prior; used first when the
+  prediction is uncertain.
+* :func:`analyse_degeneracy` reads the information matrix of the point terms (the Gauss-Newton
+  Hessian without priors) and finds a translation direction the scan does not constrain (a
+  corridor), following Zhang, Kaess & Singh 2016 ("On degeneracy of optimization-based state
+  estimation problems"): the solution is then remapped onto the well-constrained directions and
+  the motion prior is kept along the degenerate one.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+
+@nb.njit(cache=True, inline="always")
+def _cell(prob, r, c, unknown):
+    h, w = prob.shape
+    if r < 0 or r >= h or c < 0 or c >= w:
+        return unknown
+    return prob[r, c]
+
+
+@nb.njit(cache=True, inline="always")
+def _cubic(f0, f1, f2, f3, t):
+    """Catmull-Rom value and derivative at t in [0, 1] between f1 and f2."""
+    a = -0.5 * f0 + 1.5 * f1 - 1.5 * f2 + 0.5 * f3
+    b = f0 - 2.5 * f1 + 2.0 * f2 - 0.5 * f3
+    c = -0.5 * f0 + 0.5 * f2
+    return ((a * t + b) * t + c) * t + f1, (3.0 * a * t + 2.0 * b) * t + c
+
+
+@nb.njit(cache=True)
+def bicubic(prob, gx, gy, unknown):
+    """Bicubic probability and its gradient at continuous grid coordinates (gx, gy).
+
+    Cell (r, c) has its value at its centre (c + 0.5, r + 0.5). Returns (value, d/dgx, d/dgy).
+    """
+    u = gx - 0.5
+    v = gy - 0.5
+    c = int(math.floor(u))
+    r = int(math.floor(v))
+    tx = u - c
+    ty = v - r
+    vals = np.empty(4)
+    ders = np.empty(4)
+    for k in range(4):
+        rr = r - 1 + k
+        val, der = _cubic(
+            _cell(prob, rr, c - 1, unknown), _cell(prob, rr, c, unknown),
+            _cell(prob, rr, c + 1, unknown), _cell(prob, rr, c + 2, unknown), tx,
+        )
+        vals[k] = val
+        ders[k] = der
+    value, dvy = _cubic(vals[0], vals[1], vals[2], vals[3], ty)
+    dvx, _ = _cubic(ders[0], ders[1], ders[2], ders[3], ty)
+    return value, dvx, dvy
+
+
+@nb.njit(cache=True)
+def _cost_and_normal_eqs(prob, ox, oy, res, unknown, pts, pose, prior, w_occ, w_t, w_r, with_priors):
+    n = pts.shape[0]
+    s = w_occ / math.sqrt(max(n, 1))
+    cs = math.cos(pose[2])
+    sn = math.sin(pose[2])
+    H = np.zeros((3, 3))
+    g = np.zeros(3)
+    cost = 0.0
+    score = 0.0
+    for i in range(n):
+        px = pts[i, 0]
+        py = pts[i, 1]
+        qx = cs * px - sn * py + pose[0]
+        qy = sn * px + cs * py + pose[1]
+        val, dgx, dgy = bicubic(prob, (qx - ox) / res, (qy - oy) / res, unknown)
+        score += val
+        r_i = s * (1.0 - val)
+        jx = -s * dgx / res
+        jy = -s * dgy / res
+        jt = jx * (-sn * px - cs * py) + jy * (cs * px - sn * py)
+        J = (jx, jy, jt)
+        for a in range(3):
+            g[a] += J[a] * r_i
+            for b in range(3):
+                H[a, b] += J[a] * J[b]
+        cost += r_i * r_i
+    if with_priors:
+        for a in range(2):
+            ra = w_t * (pose[a] - prior[a])
+            cost += ra * ra
+            g[a] += w_t * ra
+            H[a, a] += w_t * w_t
+        rt = w_r * (pose[2] - prior[2])
+        cost += rt * rt
+        g[2] += w_r * rt
+        H[2, 2] += w_r * w_r
+    return cost, H, g, score / max(n, 1)
+
+
+@nb.njit(cache=True)
+def _lm_solve(prob, ox, oy, res, unknown, pts, initial, prior, w_occ, w_t, w_r, max_iterations):
+    pose = initial.copy()
+    cost, H, g, score = _cost_and_normal_eqs(prob, ox, oy, res, unknown, pts, pose, prior, w_occ, w_t, w_r, True)
+    lam = 1e-3
+    for _ in range(max_iterations):
+        A = H.copy()
+        for a in range(3):
+            A[a, a] += lam * max(H[a, a], 1e-9)
+        step = -np.linalg.solve(A, g)
+        cand = pose + step
+        c_cost, c_H, c_g, c_score = _cost_and_normal_eqs(
+            prob, ox, oy, res, unknown, pts, cand, prior, w_occ, w_t, w_r, True
+        )
+        if c_cost < cost:
+            pose = cand
+            converged = cost - c_cost < 1e-10 * max(cost, 1e-12) or (
+                abs(step[0]) < 1e-5 and abs(step[1]) < 1e-5 and abs(step[2]) < 1e-6
+            )
+            cost, H, g, score = c_cost, c_H, c_g, c_score
+            lam = max(lam * 0.3, 1e-7)
+            if converged:
+                break
+        else:
+            lam *= 10.0
+            if lam > 1e6:
+                break
+    cost_pts, H_pts, _, score = _cost_and_normal_eqs(prob, ox, oy, res, unknown, pts, pose, prior, w_occ, w_t, w_r, False)
+    return pose, cost, H_pts, score, cost_pts
+
+
+@dataclass(frozen=True)
+class MatchResult:
+    """Outcome of one scan match.
+
+    Attributes:
+        pose: (3,) x, y (metres), yaw (radians) of the scan in the grid's frame.
+        score: mean interpolated probability of the scan points at ``pose`` (0..1).
+        information: (3, 3) Gauss-Newton information of the point terms alone (no priors).
+        cost: final least-squares cost including priors.
+        points_cost: the point terms' share of ``cost``; n_points: number of points.
+    """
+
+    pose: np.ndarray
+    score: float
+    information: np.ndarray
+    cost: float
+    points_cost: float = float("nan")
+    n_points: int = 0
+
+    def translation_covariance(self, min_sigma_m: float, max_sigma_m: float) -> np.ndarray:
+        """(2, 2) covariance of the matched translation: sigma^2 H^-1 (rotation marginalised).
+
+        sigma^2 is the residual variance of the point terms (points_cost / (N - 3)), the usual
+        least-squares estimate; eigenvalues are clamped to [min_sigma_m^2, max_sigma_m^2] so a
+        perfect fit is not taken as exact and an unconstrained direction stays finite.
+        """
+        H = np.asarray(self.information, float)
+        htt = H[:2, :2]
+        if H[2, 2] > 1e-12:
+            htt = htt - np.outer(H[:2, 2], H[2, :2]) / H[2, 2]
+        evals, evecs = np.linalg.eigh(0.5 * (htt + htt.T))
+        sigma2 = self.points_cost / max(self.n_points - 3, 1) if np.isfinite(self.points_cost) else 1.0
+        var = sigma2 / np.maximum(evals, 1e-12)
+        var = np.clip(var, min_sigma_m**2, max_sigma_m**2)
+        return (evecs * var) @ evecs.T
+
+
+def match_least_squares(
+    grid_prob: np.ndarray,
+    origin_xy: np.ndarray,
+    resolution_m: float,
+    unknown_prob: float,
+    points_xy: np.ndarray,
+    initial_pose: np.ndarray,
+    prior_pose: np.ndarray,
+    occupied_space_weight: float,
+    translation_weight: float,
+    rotation_weight: float,
+    max_iterations: int = 20,
+) -> MatchResult:
+    """Refine a scan pose on the smooth grid (see module docstring).
+
+    Args:
+        grid_prob: (H, W) float32 cell probabilities.
+        origin_xy: (2,) corner of cell (0, 0), metres.
+        points_xy: (N, 2) hit points in the scan frame, metres.
+        initial_pose, prior_pose: (3,) x, y, yaw; the search starts at ``initial_pose`` and the
+            translation/rotation priors pull toward ``prior_pose``.
+    """
+    pts = np.ascontiguousarray(points_xy, np.float64)
+    pose, cost, H, score, cost_pts = _lm_solve(
+        grid_prob, float(origin_xy[0]), float(origin_xy[1]), float(resolution_m), float(unknown_prob),
+        pts, np.asarray(initial_pose, np.float64),
+        np.asarray(prior_pose, np.float64), float(occupied_space_weight), float(translation_weight),
+        float(rotation_weight), int(max_iterations),
+    )
+    return MatchResult(pose, float(score), H, float(cost), float(cost_pts), len(pts))
+
+
+@nb.njit(cache=True)
+def _correlative(prob, ox, oy, res, unknown, pts, prior, lin_window, ang_window, ang_step, w_trans, w_rot):
+    n = pts.shape[0]
+    h, w = prob.shape
+    n_lin = int(math.ceil(lin_window / res))
+    n_ang = int(math.ceil(ang_window / ang_step))
+    best = -1.0
+    best_pose = prior.copy()
+    best_raw = 0.0
+    cells_r = np.empty(n, np.int64)
+    cells_c = np.empty(n, np.int64)
+    for ia in range(-n_ang, n_ang + 1):
+        th = prior[2] + ia * ang_step
+        cs = math.cos(th)
+        sn = math.sin(th)
+        for i in range(n):
+            qx = cs * pts[i, 0] - sn * pts[i, 1] + prior[0]
+            qy = sn * pts[i, 0] + cs * pts[i, 1] + prior[1]
+            cells_c[i] = int(math.floor((qx - ox) / res))
+            cells_r[i] = int(math.floor((qy - oy) / res))
+        for iy in range(-n_lin, n_lin + 1):
+            for ix in range(-n_lin, n_lin + 1):
+                total = 0.0
+                for i in range(n):
+                    r = cells_r[i] + iy
+                    c = cells_c[i] + ix
+                    if r < 0 or r >= h or c < 0 or c >= w:
+                        total += unknown
+                    else:
+                        total += prob[r, c]
+                raw = total / n
+                d = math.hypot(ix * res, iy * res)
+                penal = raw * math.exp(-((d * w_trans + abs(ia * ang_step) * w_rot) ** 2))
+                if penal > best:
+                    best = penal
+                    best_raw = raw
+                    best_pose[0] = prior[0] + ix * res
+                    best_pose[1] = prior[1] + iy * res
+                    best_pose[2] = th
+    return best_pose, best_raw
+
+
+def angular_step_rad(resolution_m: float, max_range_m: float) -> float:
+    """Angle at which the farthest point moves by one cell (Hess et al. 2016, eq. 7)."""
+    r = max(max_range_m, resolution_m)
+    return float(math.acos(max(-1.0, 1.0 - resolution_m**2 / (2.0 * r * r))))
+
+
+def match_correlative(
+    grid_prob: np.ndarray,
+    origin_xy: np.ndarray,
+    resolution_m: float,
+    unknown_prob: float,
+    points_xy: np.ndarray,
+    prior_pose: np.ndarray,
+    linear_window_m: float,
+    angular_window_rad: float,
+    translation_delta_cost_weight: float,
+    rotation_delta_cost_weight: float,
+) -> tuple[np.ndarray, float]:
+    """Exhaustive windowed search around ``prior_pose``; returns (best pose (3,), mean probability)."""
+    pts = np.ascontiguousarray(points_xy, np.float64)
+    max_r = float(np.max(np.hypot(pts[:, 0], pts[:, 1]))) if len(pts) else resolution_m
+    step = angular_step_rad(resolution_m, max_r)
+    pose, raw = _correlative(
+        grid_prob, float(origin_xy[0]), float(origin_xy[1]), float(resolution_m), float(unknown_prob), pts,
+        np.asarray(prior_pose, np.float64), float(linear_window_m), float(angular_window_rad), step,
+        float(translation_delta_cost_weight), float(rotation_delta_cost_weight),
+    )
+    return pose, float(raw)
+
+
+@dataclass(frozen=True)
+class Degeneracy:
+    """How well a scan constrains translation.
+
+    Attributes:
+        ratio: smallest / largest eigenvalue of the translation information (rotation
+            marginalised out), 0..1; small = one direction nearly unconstrained.
+        direction_xy: (2,) unit vector (grid frame) of the least-constrained translation.
+        degenerate: ratio below the configured threshold.
+    """
+
+    ratio: float
+    direction_xy: np.ndarray
+    degenerate: bool
+
+
+def analyse_degeneracy(information: np.ndarray, ratio_threshold: float) -> Degeneracy:
+    """Degeneracy of a match from its (3, 3) point-term information matrix (Zhang et al. 2016)."""
+    H = np.asarray(information, dtype=np.float64)
+    htt = H[:2, :2]
+    if H[2, 2] > 1e-12:
+        # Schur complement: information on translation with the rotation free to adjust.
+        htt = htt - np.outer(H[:2, 2], H[2, :2]) / H[2, 2]
+    evals, evecs = np.linalg.eigh(0.5 * (htt + htt.T))
+    lo, hi = max(float(evals[0]), 0.0), float(evals[1])
+    ratio = lo / hi if hi > 1e-12 else 0.0
+    return Degeneracy(ratio, evecs[:, 0].copy(), ratio < ratio_threshold)
+
+
+def remap_along_degenerate(
+    matched_pose: np.ndarray, prior_pose: np.ndarray, degeneracy: Degeneracy
+) -> np.ndarray:
+    """Keep the matched correction only across the degenerate direction (solution remapping).
+
+    Along ``degeneracy.direction_xy`` the translation reverts to the motion prior; across it and
+    in rotation the matched pose is kept.
+    """
+    if not degeneracy.degenerate:
+        return np.asarray(matched_pose, dtype=np.float64).copy()
+    out = np.asarray(matched_pose, dtype=np.float64).copy()
+    d = degeneracy.direction_xy
+    delta = out[:2] - prior_pose[:2]
+    out[:2] = out[:2] - d * float(d @ delta)
+    return out

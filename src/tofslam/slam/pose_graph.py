@@ -1,0 +1,217 @@
+"""Global SLAM: loop-closure search against finished submaps and a sparse pose graph in gtsam.
+
+Variables are the 2D poses of trajectory nodes and of submaps (``gtsam.Pose2``). Factors
+(``gtsam.BetweenFactorPose2``):
+
+* intra-submap constraints: node-in-submap poses from local SLAM (Cartographer's
+  INTRA_SUBMAP), looser along a degenerate direction;
+* odometry/IMU constraints between consecutive nodes (local relative motion, IMU yaw);
+* loop closures found by branch-and-bound matching of a node against a finished submap
+  (Hess et al. 2016, section V), refined by least squares, with a robust Huber kernel
+  (``gtsam.noiseModel.Robust``) so a wrong closure cannot pull the map apart;
+* a prior on the first submap to fix the gauge.
+
+Optimized with gtsam's Levenberg-Marquardt on the whole graph (a few hundred nodes).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import gtsam
+import numpy as np
+
+from tofslam.slam.branch_and_bound import PrecomputedGrids, branch_and_bound_match
+from tofslam.slam.config import SlamConfig
+from tofslam.slam.local_builder import Node, Submap, compose, inverse, rot2, wrap_angle
+from tofslam.slam.matching import match_least_squares
+
+
+def _X(i: int) -> int:
+    return gtsam.symbol("x", i)
+
+
+def _S(k: int) -> int:
+    return gtsam.symbol("s", k)
+
+
+def _p2(p: np.ndarray) -> gtsam.Pose2:
+    return gtsam.Pose2(float(p[0]), float(p[1]), float(p[2]))
+
+
+def _arr(p: gtsam.Pose2) -> np.ndarray:
+    return np.array([p.x(), p.y(), p.theta()])
+
+
+@dataclass(frozen=True)
+class LoopClosure:
+    """An accepted node-to-submap constraint.
+
+    Attributes:
+        node: node index; submap: submap index.
+        relative_pose: (3,) node pose in the submap frame.
+        score: branch-and-bound score (0..1).
+    """
+
+    node: int
+    submap: int
+    relative_pose: np.ndarray
+    score: float
+
+
+class PoseGraph:
+    """Global poses of nodes and submaps, loop-closure search and optimization."""
+
+    def __init__(self, cfg: SlamConfig, rng: np.random.Generator) -> None:
+        self.cfg = cfg
+        self.rng = rng
+        self.node_global: dict[int, np.ndarray] = {}
+        self.submap_global: dict[int, np.ndarray] = {}
+        self.pyramids: dict[int, PrecomputedGrids] = {}
+        self.closures: list[LoopClosure] = []
+        self.n_searches = 0
+        self.n_optimizations = 0
+        self._nodes: list[Node] = []
+        self._submaps: list[Submap] = []
+
+    # -- bookkeeping --------------------------------------------------------------------------
+    def _local_to_global(self, submap_index: int) -> np.ndarray:
+        sm = self._submaps[submap_index]
+        return compose(self.submap_global[submap_index], inverse(sm.origin_pose))
+
+    def add_node(self, node: Node, submaps: list[Submap]) -> None:
+        """Register a new node (and any new submaps) with a global pose estimate."""
+        self._nodes.append(node)
+        self._submaps = submaps
+        ref = node.matched_submap if node.matched_submap >= 0 else (node.submaps[0] if node.submaps else 0)
+        for sm in submaps:
+            if sm.index not in self.submap_global:
+                # A new submap inherits the correction of the one before it.
+                prev = sm.index - 1
+                corr = self._local_to_global(prev) if prev in self.submap_global else np.zeros(3)
+                self.submap_global[sm.index] = compose(corr, sm.origin_pose)
+        corr = self._local_to_global(ref) if ref in self.submap_global else np.zeros(3)
+        self.node_global[node.index] = compose(corr, node.pose_local)
+
+    # -- loop closure -------------------------------------------------------------------------
+    def on_submap_finished(self, sm: Submap) -> None:
+        lc = self.cfg.loop_closure
+        if not lc.enabled:
+            return
+        self.pyramids[sm.index] = PrecomputedGrids(
+            sm.grid.match, sm.grid.origin_xy - sm.origin_pose[:2], sm.grid.resolution_m, sm.grid.unknown_prob,
+            lc.branch_and_bound_depth,
+        )
+        # Older nodes against the newly finished submap.
+        for node in self._nodes:
+            self._try_closure(node, sm.index)
+
+    def search_new_node(self, node: Node) -> None:
+        if not self.cfg.loop_closure.enabled:
+            return
+        for k in self.pyramids:
+            self._try_closure(node, k)
+
+    def _eligible(self, node: Node, k: int) -> bool:
+        lc = self.cfg.loop_closure
+        if k in node.submaps or len(node.scan.hits_xy) < lc.min_hits:
+            return False
+        if lc.skip_degenerate and node.degenerate:
+            return False
+        sm = self._submaps[k]
+        centre = self.submap_global[k][:2] + rot2(self.submap_global[k][2]) @ (
+            np.mean([self._nodes[i].pose_local[:2] for i in sm.node_ids], axis=0) - sm.origin_pose[:2]
+        ) if sm.node_ids else self.submap_global[k][:2]
+        return float(np.hypot(*(self.node_global[node.index][:2] - centre))) <= lc.max_distance_m
+
+    def _try_closure(self, node: Node, k: int) -> None:
+        lc = self.cfg.loop_closure
+        if not self._eligible(node, k):
+            return
+        if self.rng.random() > lc.sampling_ratio:
+            return
+        self.n_searches += 1
+        prior = compose(inverse(self.submap_global[k]), self.node_global[node.index])
+        pyr = self.pyramids[k]
+        pts = node.scan.match_points
+        found = branch_and_bound_match(
+            pyr, pts, prior, lc.linear_window_m, math.radians(lc.angular_window_deg), lc.min_score
+        )
+        if found is None:
+            return
+        sm = self._submaps[k]
+        m = self.cfg.matcher
+        refined = match_least_squares(
+            sm.grid.match, sm.grid.origin_xy - sm.origin_pose[:2], sm.grid.resolution_m, sm.grid.unknown_prob,
+            pts, found.pose, found.pose, m.occupied_space_weight, m.translation_weight, m.rotation_weight,
+            m.max_iterations,
+        )
+        rel = refined.pose.copy()
+        rel[2] = wrap_angle(rel[2])
+        self.closures.append(LoopClosure(node.index, k, rel, float(found.score)))
+
+    # -- optimization -------------------------------------------------------------------------
+    def optimize(self) -> None:
+        """Build the factor graph from all constraints and optimize it (updates global poses)."""
+        cfg = self.cfg
+        pg = cfg.pose_graph
+        nodes = self._nodes
+        if not nodes:
+            return
+        graph = gtsam.NonlinearFactorGraph()
+        values = gtsam.Values()
+        used_submaps = sorted({k for n in nodes for k in n.submaps} | {c.submap for c in self.closures})
+        for k in used_submaps:
+            values.insert(_S(k), _p2(self.submap_global[k]))
+        for n in nodes:
+            values.insert(_X(n.index), _p2(self.node_global[n.index]))
+        first = used_submaps[0] if used_submaps else None
+        if first is not None:
+            graph.add(gtsam.PriorFactorPose2(_S(first), _p2(self.submap_global[first]),
+                                             gtsam.noiseModel.Isotropic.Sigma(3, 1e-6)))
+        else:
+            graph.add(gtsam.PriorFactorPose2(_X(nodes[0].index), _p2(self.node_global[nodes[0].index]),
+                                             gtsam.noiseModel.Isotropic.Sigma(3, 1e-6)))
+        s_i = pg.intra_translation_sigma_m
+        r_i = math.radians(pg.intra_rotation_sigma_deg)
+        for n in nodes:
+            cov = np.diag([s_i**2, s_i**2, r_i**2])
+            if n.degenerate:
+                d = rot2(-n.pose_local[2]) @ n.degenerate_dir
+                cov[:2, :2] += (pg.degenerate_sigma_m**2 - s_i**2) * np.outer(d, d)
+            noise = gtsam.noiseModel.Gaussian.Covariance(cov)
+            for k in n.submaps:
+                sm = self._submaps[k]
+                rel = compose(inverse(sm.origin_pose), n.pose_local)
+                graph.add(gtsam.BetweenFactorPose2(_S(k), _X(n.index), _p2(rel), noise))
+        odo = gtsam.noiseModel.Diagonal.Sigmas(
+            np.array([pg.odometry_translation_sigma_m, pg.odometry_translation_sigma_m,
+                      math.radians(pg.odometry_rotation_sigma_deg)])
+        )
+        for a, b in zip(nodes[:-1], nodes[1:]):
+            rel = compose(inverse(a.pose_local), b.pose_local)
+            graph.add(gtsam.BetweenFactorPose2(_X(a.index), _X(b.index), _p2(rel), odo))
+        lc = cfg.loop_closure
+        base = gtsam.noiseModel.Diagonal.Sigmas(
+            np.array([lc.translation_sigma_m, lc.translation_sigma_m, math.radians(lc.rotation_sigma_deg)])
+        )
+        robust = gtsam.noiseModel.Robust.Create(gtsam.noiseModel.mEstimator.Huber.Create(lc.huber_k), base)
+        for c in self.closures:
+            graph.add(gtsam.BetweenFactorPose2(_S(c.submap), _X(c.node), _p2(c.relative_pose), robust))
+        params = gtsam.LevenbergMarquardtParams()
+        params.setMaxIterations(pg.max_iterations)
+        result = gtsam.LevenbergMarquardtOptimizer(graph, values, params).optimize()
+        for k in used_submaps:
+            self.submap_global[k] = _arr(result.atPose2(_S(k)))
+        for n in nodes:
+            self.node_global[n.index] = _arr(result.atPose2(_X(n.index)))
+        self.n_optimizations += 1
+
+    def closure_residuals(self) -> np.ndarray:
+        """(C,) translation residual (m) of each loop closure at the current estimate."""
+        out = []
+        for c in self.closures:
+            pred = compose(inverse(self.submap_global[c.submap]), self.node_global[c.node])
+            out.append(float(np.hypot(*(pred[:2] - c.relative_pose[:2]))))
+        return np.asarray(out)

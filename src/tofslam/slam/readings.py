@@ -1,0 +1,211 @@
+"""Range readings as rays in base_link: the SLAM's one input format for sparse and dense data.
+
+Every zone reading (sparse) or LIDAR ray (dense) becomes a ray from its sensor's mount point:
+a *hit* ends at the reported point; a reading with no valid target (status non-zero, no return,
+or at/beyond the reach) becomes a *free-space* ray along its axis to the reach, never a hit.
+
+Zone axes for no-target readings come from the valid readings of the same zone (mean direction
+from the sensor origin), so any ROI layout works without knowing it; a zone that never reported
+a valid target falls back to its sensor's optical axis (x of its ``tof_NN`` frame).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterator
+from dataclasses import dataclass
+
+import numpy as np
+
+from tofslam.errors import SlamError
+
+
+@dataclass(frozen=True)
+class RangeRays:
+    """A time-ordered batch of rays in base_link.
+
+    Attributes:
+        stamps_ns: (N,) int64, when each ray was measured.
+        cycle_ns: (N,) int64, read-out cycle (message header stamp) each ray belongs to.
+        origins_base: (N, 3) float64 sensor mount points, metres.
+        ends_base: (N, 3) float64 hit point, or the point at the reach for a free-space ray.
+        is_hit: (N,) bool.
+        sensor: (N,) int32 sensor index (-1 for dense LIDAR rays).
+        zone: (N,) int32 zone index within the sensor (-1 for dense LIDAR rays).
+    """
+
+    stamps_ns: np.ndarray
+    cycle_ns: np.ndarray
+    origins_base: np.ndarray
+    ends_base: np.ndarray
+    is_hit: np.ndarray
+    sensor: np.ndarray
+    zone: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.stamps_ns)
+
+    def take(self, idx) -> RangeRays:
+        return RangeRays(
+            self.stamps_ns[idx], self.cycle_ns[idx], self.origins_base[idx], self.ends_base[idx],
+            self.is_hit[idx], self.sensor[idx], self.zone[idx],
+        )
+
+    @staticmethod
+    def concatenate(parts: list[RangeRays]) -> RangeRays:
+        return RangeRays(*(np.concatenate([getattr(p, f) for p in parts]) for f in (
+            "stamps_ns", "cycle_ns", "origins_base", "ends_base", "is_hit", "sensor", "zone")))
+
+
+@dataclass(frozen=True)
+class ReachEstimate:
+    """What the recording says about the sensors' reach.
+
+    Attributes:
+        reach_m: length of free-space rays of no-target readings.
+        max_hit_range_m: valid readings at or beyond this are treated as no target (clamped).
+        clamped_share: share of valid readings found piled up at the reach (the thesis's emulation
+            shortens readings beyond the maximum distance to it, section 3.4.2).
+    """
+
+    reach_m: float
+    max_hit_range_m: float
+    clamped_share: float
+
+
+def estimate_reach(ranges_m: np.ndarray, valid: np.ndarray, reach_cfg: float | None, max_hit_cfg: float | None) -> ReachEstimate:
+    """Reach and hit limit from the config, or from the valid ranges when the config says null.
+
+    A clamp shows as a pile of valid readings within 5 mm of the largest one; then those readings
+    are free space (as Cartographer's max_range below the filter's maximum does, thesis 3.5.1).
+    """
+    r = np.asarray(ranges_m, np.float64)[np.asarray(valid, bool)]
+    r = r[np.isfinite(r)]
+    if len(r) == 0:
+        raise SlamError("no valid range readings in the recording (every reading has a non-zero status or no range)")
+    r_max = float(r.max())
+    clamped = float(np.mean(r >= r_max - 0.005))
+    reach = float(reach_cfg) if reach_cfg is not None else r_max
+    if max_hit_cfg is not None:
+        max_hit = float(max_hit_cfg)
+    elif clamped > 0.005:
+        max_hit = r_max - 0.005
+    else:
+        max_hit = np.inf
+    return ReachEstimate(reach, max_hit, clamped)
+
+
+def sensor_mounts(tf_static: dict, sensors: np.ndarray) -> tuple[dict[int, np.ndarray], dict[int, np.ndarray], list[int]]:
+    """Mount point and optical axis in base_link of each sensor from ``tof_NN`` static frames.
+
+    Returns:
+        (origins by sensor, axes by sensor, sensors without a frame: origin 0 and axis from data).
+    """
+    from tofslam.geometry import rotmat_from_wxyz
+
+    origins: dict[int, np.ndarray] = {}
+    axes: dict[int, np.ndarray] = {}
+    missing: list[int] = []
+    for s in np.unique(sensors).tolist():
+        tf = tf_static.get(f"tof_{s:02d}") or tf_static.get(f"tof_{s}")
+        if tf is None:
+            missing.append(int(s))
+            continue
+        origins[int(s)] = np.asarray(tf.translation_xyz, np.float64)
+        axes[int(s)] = rotmat_from_wxyz(tf.quat_wxyz)[:, 0]
+    return origins, axes, missing
+
+
+def tof_rays(tof, tf_static: dict, reach: ReachEstimate, min_range_m: float) -> tuple[RangeRays, list[int]]:
+    """Rays of every zone reading of a sparse recording.
+
+    Args:
+        tof: :class:`tofslam.io.bag.TofPoints`.
+        tf_static: child frame -> StaticTransform (``tof_NN`` frames give the mount points).
+        reach: see :func:`estimate_reach`.
+        min_range_m: valid readings closer than this are dropped.
+
+    Returns:
+        (rays, sensors without a tf_static frame).
+    """
+    n = len(tof)
+    sensor = tof.sensor.astype(np.int32)
+    origins_by, axes_by, missing = sensor_mounts(tf_static, sensor)
+    origins = np.zeros((n, 3))
+    for s, o in origins_by.items():
+        origins[sensor == s] = o
+    pts = tof.points_base.astype(np.float64)
+    rng = tof.ranges_m.astype(np.float64)
+    valid = (tof.status == 0) & np.isfinite(rng) & np.all(np.isfinite(pts), axis=1)
+    vec = pts - origins
+    norm = np.linalg.norm(vec, axis=1)
+    valid &= norm > 1e-6
+    # Mean axis per (sensor, zone) from valid readings.
+    key = sensor.astype(np.int64) * 256 + tof.zone.astype(np.int64)
+    ukeys, inv = np.unique(key, return_inverse=True)
+    dir_sum = np.zeros((len(ukeys), 3))
+    safe = np.where(norm > 1e-6, norm, 1.0)
+    np.add.at(dir_sum, inv[valid], vec[valid] / safe[valid, None])
+    dn = np.linalg.norm(dir_sum, axis=1)
+    zone_axis = np.zeros_like(dir_sum)
+    ok = dn > 1e-9
+    zone_axis[ok] = dir_sum[ok] / dn[ok, None]
+    for k in np.flatnonzero(~ok):
+        s = int(ukeys[k] // 256)
+        zone_axis[k] = axes_by.get(s, np.array([1.0, 0.0, 0.0]))
+    axis = zone_axis[inv]
+    hit = valid & (rng < reach.max_hit_range_m) & (rng >= min_range_m)
+    free = ~valid | (valid & (rng >= reach.max_hit_range_m))
+    keep = hit | free
+    ends = np.where(hit[:, None], pts, origins + axis * reach.reach_m)
+    rays = RangeRays(
+        tof.stamps_ns[keep].astype(np.int64), tof.header_stamps_ns[keep].astype(np.int64), origins[keep],
+        ends[keep], hit[keep], sensor[keep], tof.zone[keep].astype(np.int32),
+    )
+    return rays, missing
+
+
+def dense_cloud_rays(cloud, T_base_lidar: np.ndarray, tilt: np.ndarray, min_z_m: float, max_z_m: float,
+                     min_range_m: float, reach_m: float) -> RangeRays:
+    """Rays of one dense LIDAR sweep, pre-filtered to those that can enter a 2D scan.
+
+    Rays whose end, levelled with the sweep's attitude, falls outside the z band (floor and
+    ceiling hits, steep free-space rays) are dropped here already: they are most of the 8192
+    rays of a hemisphere and would never be inserted.
+
+    Args:
+        cloud: :class:`tofslam.io.bag.DenseCloud`.
+        T_base_lidar: (4, 4) static transform of the cloud's frame.
+        tilt: (3, 3) roll/pitch rotation at the sweep time (body -> gravity-aligned heading frame).
+    """
+    rng = cloud.ranges_m.reshape(-1).astype(np.float64)
+    pts = cloud.points_xyz.reshape(-1, 3).astype(np.float64)
+    R = T_base_lidar[:3, :3]
+    t = T_base_lidar[:3, 3]
+    ends = pts @ R.T + t
+    hit = np.isfinite(rng) & (rng >= min_range_m) & (rng < reach_m)
+    free = ~np.isfinite(rng) | (rng >= reach_m)
+    lvl_z = ends @ tilt[2] if tilt is not None else ends[:, 2]
+    org_z = float(tilt[2] @ t)
+    margin = 0.05
+    keep_hit = hit & (lvl_z >= min_z_m - margin) & (lvl_z <= max_z_m + margin)
+    # Free rays: keep those that stay in the band for at least 1/2 of their length.
+    dz = lvl_z - org_z
+    half_z = org_z + 0.5 * dz
+    keep_free = free & (half_z >= min_z_m) & (half_z <= max_z_m)
+    keep = keep_hit | keep_free
+    n = int(keep.sum())
+    return RangeRays(
+        np.full(n, cloud.stamp_ns, np.int64), np.full(n, cloud.stamp_ns, np.int64), np.tile(t, (n, 1)),
+        ends[keep], keep_hit[keep], np.full(n, -1, np.int32), np.full(n, -1, np.int32),
+    )
+
+
+def iter_cycles(rays: RangeRays) -> Iterator[RangeRays]:
+    """Split rays into read-out cycles (runs of equal ``cycle_ns``, in time order)."""
+    if len(rays) == 0:
+        return
+    order = np.argsort(rays.cycle_ns, kind="stable")
+    c = rays.cycle_ns[order]
+    cuts = np.flatnonzero(np.diff(c)) + 1
+    for idx in np.split(order, cuts):
+        yield rays.take(idx)

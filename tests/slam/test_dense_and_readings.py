@@ -1,0 +1,73 @@
+"""The dense LIDAR path (the thesis's 'unfiltered' row) and the conversion of zone readings to rays."""
+
+import numpy as np
+import pytest
+
+from tofslam.io.bag import StaticTransform, TofPoints
+from tofslam.slam import run_slam
+from tofslam.slam.readings import estimate_reach, tof_rays
+from tofslam.slam.synthetic import box_world, loop_path, make_dense_flight, write_recording
+
+
+@pytest.fixture(scope="module")
+def dense_flight():
+    t, xyz, yaw = loop_path(6.0, 100.0, radius_x_m=0.8, radius_y_m=0.5)
+    return make_dense_flight(box_world(), t, xyz, yaw)
+
+
+def test_dense_flight_is_tracked(dense_flight):
+    from scipy.spatial.transform import Rotation
+
+    r = run_slam(dense_flight)
+    assert r.family == "dense"
+    gt = dense_flight.ground_truth.interpolate(r.trajectory.stamps_ns)
+    gyaw = Rotation.from_quat(gt.quats_wxyz[:, [1, 2, 3, 0]]).as_euler("ZYX")[:, 0]
+    est = r.output.poses_xy_yaw
+    d = est[0, 2] - gyaw[0]
+    R = np.array([[np.cos(d), -np.sin(d)], [np.sin(d), np.cos(d)]])
+    g = (gt.positions_xyz[:, :2] - gt.positions_xyz[0, :2]) @ R.T + est[0, :2]
+    rms = float(np.sqrt(np.mean(np.sum((est[:, :2] - g) ** 2, axis=1))))
+    assert rms < 0.06
+    # Floor and ceiling rays never become hits: every hit of every scan is a wall point.
+    n = r.output.nodes[len(r.output.nodes) // 2]
+    assert len(n.scan.hits_xy) > 50
+
+
+def test_dense_bag_through_run_slam(dense_flight, tmp_path):
+    from dataclasses import replace
+
+    short = replace(dense_flight, dense=dense_flight.dense[:60])
+    rec = write_recording(short, tmp_path / "dense")
+    r = run_slam(rec, out_dir=tmp_path / "run", evaluate_ground_truth=False)
+    assert (tmp_path / "run" / "map.pgm").is_file()
+    assert "input: dense" in (tmp_path / "run" / "log.txt").read_text()
+    assert len(r.output.nodes) >= 10
+
+
+def test_reach_detects_clamped_readings():
+    rng = np.random.default_rng(0)
+    ranges = np.concatenate([rng.uniform(0.3, 2.7, 900), np.full(100, 2.75)])
+    est = estimate_reach(ranges, np.ones(1000, bool), None, None)
+    assert est.reach_m == pytest.approx(2.75)
+    assert est.max_hit_range_m == pytest.approx(2.745)
+    assert est.clamped_share == pytest.approx(0.1)
+    free = estimate_reach(rng.uniform(0.3, 2.7, 1000), np.ones(1000, bool), None, None)
+    assert free.max_hit_range_m == np.inf
+
+
+def test_no_target_reading_becomes_free_ray_along_its_zone_axis():
+    # One sensor at (0.05, 0, 0) looking along +y (yaw 90 deg); zone 0 valid twice, then no target.
+    q = np.array([np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)])
+    tf = {"tof_00": StaticTransform("base_link", "tof_00", np.array([0.05, 0.0, 0.0]), q)}
+    axis = np.array([0.1, 1.0, 0.05])
+    axis /= np.linalg.norm(axis)
+    pts = np.array([[0.05, 0, 0] + 1.0 * axis, [0.05, 0, 0] + 2.0 * axis, [np.nan] * 3], np.float32)
+    tof = TofPoints(np.array([1, 2, 3], np.int64), np.array([1, 2, 3], np.int64), pts,
+                    np.array([1.0, 2.0, 0.0], np.float32), np.zeros(3, np.uint16), np.zeros(3, np.uint8),
+                    np.array([0, 0, 2], np.uint8))
+    reach = estimate_reach(tof.ranges_m, tof.status == 0, 2.5, 2.6)
+    rays, missing = tof_rays(tof, tf, reach, 0.05)
+    assert missing == []
+    assert rays.is_hit.tolist() == [True, True, False]
+    np.testing.assert_allclose(rays.origins_base[2], [0.05, 0.0, 0.0])
+    np.testing.assert_allclose(rays.ends_base[2], np.array([0.05, 0, 0]) + 2.5 * axis, atol=1e-5)

@@ -1,0 +1,88 @@
+"""End to end: a short synthetic flight through run_slam and the CLI; a broken matcher fails the bound."""
+
+import numpy as np
+import pytest
+
+import tofslam.slam.local_builder as local_builder
+from tofslam.cli import main
+from tofslam.errors import SlamError
+from tofslam.io.tum import read_tum
+from tofslam.slam import run_slam
+from tofslam.slam.matching import MatchResult
+from tofslam.slam.synthetic import synthetic_loop_flight, write_recording
+
+BOUND_M = 0.15  # RMS position error bound on the 20 s loop (the thesis's 8 x 3x3 row: 89.5 cm)
+
+
+def _rms_error(result, flight):
+    """RMS position error after the thesis's first-pose compensation (position and yaw)."""
+    from scipy.spatial.transform import Rotation
+
+    gt = flight.ground_truth.interpolate(result.trajectory.stamps_ns)
+    gyaw = Rotation.from_quat(gt.quats_wxyz[:, [1, 2, 3, 0]]).as_euler("ZYX")[:, 0]
+    est = result.output.poses_xy_yaw
+    d = est[0, 2] - gyaw[0]
+    R = np.array([[np.cos(d), -np.sin(d)], [np.sin(d), np.cos(d)]])
+    g = (gt.positions_xyz[:, :2] - gt.positions_xyz[0, :2]) @ R.T + est[0, :2]
+    return float(np.sqrt(np.mean(np.sum((est[:, :2] - g) ** 2, axis=1))))
+
+
+@pytest.fixture(scope="module")
+def flight():
+    return synthetic_loop_flight(20.0)
+
+
+def test_run_slam_tracks_a_short_flight(flight):
+    result = run_slam(flight)
+    assert _rms_error(result, flight) < BOUND_M
+    assert result.family == "multizone"
+    assert len(result.output.nodes) > 50
+    assert result.low_quality_share < 0.1
+
+
+def test_a_broken_matcher_exceeds_the_bound(flight, monkeypatch):
+    # A matcher that returns its prior: dead reckoning on a velocity that is never corrected.
+    def broken(grid, origin, res, unknown, pts, initial, prior, *args):
+        return MatchResult(np.asarray(prior, float), 0.9, np.eye(3), 0.0)
+
+    monkeypatch.setattr(local_builder, "match_least_squares", broken)
+    result = run_slam(flight)
+    assert _rms_error(result, flight) > BOUND_M
+
+
+def test_cli_writes_a_complete_run_folder(flight, tmp_path):
+    rec = write_recording(flight, tmp_path / "rec")
+    out = tmp_path / "run"
+    assert main(["slam", str(rec), "--dim", "2d", "--out", str(out)]) == 0
+    for name in ("trajectory.tum", "map.pgm", "map.yaml", "map.png", "config.yaml", "recording.txt", "log.txt", "quality.csv"):
+        assert (out / name).is_file(), name
+    traj = read_tum(out / "trajectory.tum")
+    rows = (out / "quality.csv").read_text().strip().splitlines()
+    assert len(rows) == len(traj) + 1 and rows[0].startswith("t,x,y,yaw,score")
+    assert (out / "recording.txt").read_text().strip() == str(rec.resolve())
+    assert "config family: multizone" in (out / "log.txt").read_text()
+    assert "family: multizone" in (out / "config.yaml").read_text()
+    # Existing output: refused without --force, replaced with it.
+    assert main(["slam", str(rec), "--out", str(out)]) == 2
+    assert main(["slam", str(rec), "--out", str(out), "--force", "--no-eval"]) == 0
+
+
+def test_cli_3d_is_a_clear_error(flight, tmp_path, capsys):
+    rec = write_recording(flight, tmp_path / "rec")
+    assert main(["slam", str(rec), "--dim", "3d", "--out", str(tmp_path / "run")]) == 2
+    assert "3D SLAM is not implemented yet" in capsys.readouterr().err
+    assert not (tmp_path / "run").exists()
+
+
+def test_no_imu_is_a_clear_error(flight, tmp_path):
+    rec = write_recording(flight, tmp_path / "rec", include_imu=False)
+    with pytest.raises(SlamError, match="no IMU data on /imu"):
+        run_slam(rec)
+
+
+def test_no_valid_reading_is_a_clear_error(flight):
+    from dataclasses import replace
+
+    tof = replace(flight.tof, status=np.full(len(flight.tof), 2, np.uint8))
+    with pytest.raises(SlamError, match="no valid range readings"):
+        run_slam(replace(flight, tof=tof))

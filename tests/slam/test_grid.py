@@ -1,0 +1,84 @@
+"""Probability grid insertion: hits and misses land in the cells the geometry says."""
+
+import numpy as np
+
+from tofslam.slam.grid import ProbabilityGrid, logit
+
+
+def _grid(**kw):
+    args = dict(resolution_m=0.1, center_xy=np.zeros(2), half_size_m=2.0, p_hit=0.7, p_miss=0.4,
+                p_min=0.1, p_max=0.9, unknown_prob=0.5)
+    args.update(kw)
+    return ProbabilityGrid(**args)
+
+
+def test_ray_along_x_marks_free_cells_then_one_hit():
+    g = _grid()
+    # Sensor at (0.05, 0.05) (centre of cell col 20, row 20), wall hit at (1.05, 0.05): 10 cells on.
+    g.insert(np.array([[0.05, 0.05]]), np.array([[1.05, 0.05]]), np.array([True]), stop_prob=0.6)
+    row = 20
+    assert np.isclose(g.origin_xy[0], -2.0) and np.isclose(g.origin_xy[1], -2.0)
+    lo = g.logodds[row]
+    np.testing.assert_allclose(lo[20:30], logit(0.4), rtol=1e-6)  # free cells from the sensor to before the wall
+    assert np.isclose(lo[30], logit(0.7))  # the hit cell
+    assert lo[31] == 0.0 and lo[19] == 0.0  # beyond the wall / behind the sensor: untouched
+    assert g.known[row].sum() == 11
+    assert np.isclose(g.prob[row, 30], 0.7) and np.isclose(g.prob[row, 25], 0.4)
+    assert g.prob[row + 1, 25] == 0.5  # unknown neighbour keeps the unknown value
+
+
+def test_diagonal_ray_visits_exactly_the_crossed_cells():
+    g = _grid()
+    # From (0.05, 0.05) to (0.45, 0.25): crosses cells by Amanatides-Woo; the last one is the hit.
+    g.insert(np.array([[0.05, 0.05]]), np.array([[0.45, 0.25]]), np.array([True]), stop_prob=0.6)
+    hit = g.cell_of(np.array([[0.45, 0.25]]))[0]
+    assert np.isclose(g.logodds[hit[0], hit[1]], logit(0.7))
+    free = np.argwhere(np.isclose(g.logodds, logit(0.4)))
+    # Every free cell lies on the segment's swept cells: check each cell centre is within one
+    # half-diagonal of the segment.
+    a, b = np.array([0.05, 0.05]), np.array([0.45, 0.25])
+    centres = g.origin_xy + (free[:, ::-1] + 0.5) * 0.1
+    t = np.clip(((centres - a) @ (b - a)) / ((b - a) @ (b - a)), 0, 1)
+    dist = np.linalg.norm(centres - (a + t[:, None] * (b - a)), axis=1)
+    assert np.all(dist <= 0.0708)
+    # 4 column and 2 row crossings: 7 cells from start to end, the last one the hit.
+    assert len(free) == 6
+
+
+def test_one_update_per_scan_and_hit_wins_over_miss():
+    g = _grid()
+    starts = np.array([[0.05, 0.05], [0.05, 0.05], [0.05, 0.05]])
+    ends = np.array([[0.55, 0.05], [0.55, 0.05], [0.95, 0.05]])  # the third ray passes the first ray's hit cell
+    g.insert(starts, ends, np.array([True, True, True]), stop_prob=0.6)
+    r = 20
+    assert np.isclose(g.logodds[r, 25], logit(0.7))  # hit once, not twice, and not also a miss
+    assert np.isclose(g.logodds[r, 22], logit(0.4))  # missed once although three rays crossed it
+    g.insert(starts, ends, np.array([True, True, True]), stop_prob=0.6)
+    assert np.isclose(g.logodds[r, 25], 2 * logit(0.7))
+
+
+def test_free_only_ray_adds_no_hit_and_stops_at_a_known_wall():
+    g = _grid()
+    for _ in range(3):  # a wall at x = 0.55 seen three times
+        g.insert(np.array([[0.05, 0.05]]), np.array([[0.55, 0.05]]), np.array([True]), stop_prob=0.6)
+    wall = g.logodds[20, 25]
+    # A no-target reading along the same axis to a 1.5 m reach: free space stops before the wall.
+    g.insert(np.array([[0.05, 0.05]]), np.array([[1.55, 0.05]]), np.array([False]), stop_prob=0.6)
+    assert g.logodds[20, 25] == wall
+    assert g.logodds[20, 27] == 0.0  # behind the wall: untouched
+    # Without a wall the free ray runs to the reach and marks its last cell free, not hit.
+    g2 = _grid()
+    g2.insert(np.array([[0.05, 0.05]]), np.array([[1.55, 0.05]]), np.array([False]), stop_prob=0.6)
+    assert np.isclose(g2.logodds[20, 35], logit(0.4)) and np.all(g2.logodds <= 0)
+
+
+def test_grid_grows_and_keeps_its_content():
+    g = _grid(half_size_m=0.5)
+    g.insert(np.array([[0.05, 0.05]]), np.array([[0.35, 0.05]]), np.array([True]), stop_prob=0.6)
+    c0 = g.cell_of(np.array([[0.35, 0.05]]))[0]
+    before = g.prob[c0[0], c0[1]]
+    g.insert(np.array([[0.05, 0.05]]), np.array([[-3.05, 2.05]]), np.array([True]), stop_prob=0.6)
+    c = g.cell_of(np.array([[0.35, 0.05], [-3.05, 2.05]]))
+    assert np.isclose(g.prob[c[0, 0], c[0, 1]], before)
+    assert np.isclose(g.prob[c[1, 0], c[1, 1]], 0.7)
+    assert g.origin_xy[0] <= -3.05 and g.origin_xy[1] + g.shape[0] * 0.1 >= 2.05

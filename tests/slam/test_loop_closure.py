@@ -1,0 +1,83 @@
+"""A closed loop with planted drift is pulled back by loop closure (branch and bound + gtsam)."""
+
+import math
+
+import numpy as np
+
+from tofslam.slam.config import family_defaults
+from tofslam.slam.grid import ProbabilityGrid
+from tofslam.slam.local_builder import Node, Scan, Submap, compose, inverse, transform_xy
+from tofslam.slam.pose_graph import PoseGraph
+from tofslam.slam.synthetic import box_world
+
+
+def _scan(world, pose, n=120, reach=4.0):
+    ang = np.linspace(-np.pi, np.pi, n, endpoint=False) + pose[2]
+    o = np.tile([pose[0], pose[1], 1.0], (n, 1))
+    d = np.column_stack([np.cos(ang), np.sin(ang), np.zeros(n)])
+    r = world.cast(o, d)
+    ok = r < reach
+    hits = o[ok, :2] + d[ok, :2] * r[ok, None]
+    c, s = math.cos(-pose[2]), math.sin(-pose[2])
+    rel = (hits - pose[:2]) @ np.array([[c, -s], [s, c]]).T
+    z = np.zeros((len(rel), 2), np.float32)
+    return Scan(0, 0, rel.astype(np.float32), z, np.zeros((0, 2), np.float32), np.zeros((0, 2), np.float32),
+                len(rel), 0, np.zeros(0, int), np.zeros((0, 2), np.float32), np.full(len(rel), -1), np.zeros(len(rel), np.int64))
+
+
+def _node(i, pose_local, scan, submaps):
+    return Node(i, i * 200_000_000, np.asarray(pose_local, float), scan, 0.8, 0.5, False, np.zeros(2), [], submaps,
+                submaps[0], True, False)
+
+
+def test_loop_closure_pulls_drifted_end_back_to_the_start():
+    world = box_world()
+    cfg = family_defaults("multizone").model_copy(deep=True)
+    cfg.loop_closure.sampling_ratio = 1.0
+    cfg.loop_closure.min_score = 0.55
+    cfg.loop_closure.max_distance_m = 3.0
+    # A loop around the room; local SLAM drifted linearly to (0.30 m, -0.20 m, 3 degrees) at the end.
+    n = 40
+    ph = np.linspace(0, 2 * np.pi, n)
+    truth = np.column_stack([1.4 * np.sin(ph), 0.8 * (1 - np.cos(ph)) - 0.4, 0.3 * np.sin(ph)])
+    drift = np.outer(np.linspace(0, 1, n), [0.30, -0.20, math.radians(3.0)])
+    local = truth + drift
+    g = cfg.grid
+    submaps, nodes = [], []
+    for k in range(4):
+        sm = Submap(k, np.array([local[10 * k, 0], local[10 * k, 1], 0.0]),
+                    ProbabilityGrid(0.05, local[10 * k, :2], 4.0, g.hit_probability, g.miss_probability,
+                                    g.min_probability, g.max_probability, g.unknown_probability, g.match_floor_probability))
+        submaps.append(sm)
+    graph = PoseGraph(cfg, np.random.default_rng(0))
+    for i in range(n):
+        k = min(i // 10, 3)
+        scan = _scan(world, truth[i])
+        node = _node(i, local[i], scan, [k])
+        sm = submaps[k]
+        hits = transform_xy(local[i], scan.hits_xy.astype(float))
+        sm.grid.insert(np.tile(local[i, :2], (len(hits), 1)), hits, np.ones(len(hits), bool), 0.6)
+        sm.num_scans += 1
+        sm.node_ids.append(i)
+        nodes.append(node)
+        graph.add_node(node, submaps[: k + 1])
+        if i == 9:
+            sm.finished = True
+            graph.on_submap_finished(submaps[0])
+        if i >= 34:  # back near the start: the end of the loop revisits submap 0's area
+            graph.search_new_node(node)
+    before = np.hypot(*(graph.node_global[n - 1][:2] - truth[n - 1][:2] - (graph.node_global[0][:2] - truth[0][:2])))
+    assert before > 0.3  # the planted drift is there before optimization
+    closing = [c for c in graph.closures if c.node >= 34 and c.submap == 0]
+    assert len(closing) >= 3
+    graph.optimize()
+    # Compare in the frame of the first node (the gauge).
+    T0 = compose(graph.node_global[0], inverse(truth[0]))
+    end_est = compose(inverse(T0), graph.node_global[n - 1])
+    assert np.hypot(*(end_est[:2] - truth[n - 1][:2])) < 0.08
+    assert abs(end_est[2] - truth[n - 1][2]) < math.radians(1.0)
+    # Without the closures the same graph keeps the drift.
+    graph.closures.clear()
+    graph.optimize()
+    end_open = compose(inverse(compose(graph.node_global[0], inverse(truth[0]))), graph.node_global[n - 1])
+    assert np.hypot(*(end_open[:2] - truth[n - 1][:2])) > 0.3

@@ -1,0 +1,94 @@
+"""Scan matching recovers planted offsets; degeneracy is detected in a corridor."""
+
+import math
+
+import numpy as np
+import pytest
+
+from tofslam.slam.grid import ProbabilityGrid
+from tofslam.slam.local_builder import transform_xy
+from tofslam.slam.matching import (
+    analyse_degeneracy,
+    match_correlative,
+    match_least_squares,
+    remap_along_degenerate,
+)
+from tofslam.slam.synthetic import box_world, corridor_world
+
+
+def _scan(world, pose, n=720, reach=4.0):
+    """Hits of a 360 degree horizontal scan from ``pose`` (scan frame), analytic ranges."""
+    ang = np.linspace(-np.pi, np.pi, n, endpoint=False) + pose[2]
+    o = np.tile([pose[0], pose[1], 1.0], (n, 1))
+    d = np.column_stack([np.cos(ang), np.sin(ang), np.zeros(n)])
+    r = world.cast(o, d)
+    ok = r < reach
+    hits_map = o[ok, :2] + d[ok, :2] * r[ok, None]
+    c, s = math.cos(-pose[2]), math.sin(-pose[2])
+    rel = hits_map - pose[:2]
+    return rel @ np.array([[c, -s], [s, c]]).T
+
+
+def _map(world, poses, res=0.05, **scan_kw):
+    # Cell centres on the walls' coordinates (x, y = k * 0.05): no quantisation bias in this axis-aligned world.
+    g = ProbabilityGrid(res, np.array([0.025, 0.025]), 4.0, 0.65, 0.4, 0.1, 0.9, 0.5)
+    for p in poses:
+        hits = _scan(world, p, **scan_kw)
+        g.insert(np.tile(p[:2], (len(hits), 1)), transform_xy(p, hits), np.ones(len(hits), bool), 0.6)
+    return g
+
+
+@pytest.fixture(scope="module")
+def room():
+    w = box_world()
+    poses = [np.array([x, y, th]) for x, y, th in [(0, 0, 0), (0.3, 0.2, 0.2), (-0.4, 0.5, -0.3), (0.5, -0.5, 0.4)]]
+    return w, _map(w, poses)
+
+
+@pytest.mark.parametrize("offset", [(0.04, -0.03, 0.03), (-0.05, 0.0, -0.04), (0.0, 0.05, 0.0)])
+def test_least_squares_recovers_planted_offset(room, offset):
+    w, g = room
+    true = np.array([0.1, 0.1, 0.1])
+    pts = _scan(w, true)
+    start = true + np.array(offset)
+    res = match_least_squares(g.match, g.origin_xy, g.resolution_m, g.unknown_prob, pts, start, start, 1.0, 0.0, 0.0)
+    assert np.hypot(*(res.pose[:2] - true[:2])) < 0.012
+    assert abs(res.pose[2] - true[2]) < math.radians(0.5)
+    assert res.score > 0.6
+
+
+def test_correlative_then_least_squares_recovers_a_large_offset(room):
+    w, g = room
+    true = np.array([-0.2, 0.3, -0.1])
+    pts = _scan(w, true)
+    start = true + np.array([0.17, -0.14, math.radians(6)])
+    # Least squares alone from this far lands elsewhere; the windowed search gets close first.
+    coarse, _ = match_correlative(g.match, g.origin_xy, g.resolution_m, g.unknown_prob, pts, start, 0.25,
+                                  math.radians(10), 0.0, 0.0)
+    assert np.hypot(*(coarse[:2] - true[:2])) < 0.05
+    res = match_least_squares(g.match, g.origin_xy, g.resolution_m, g.unknown_prob, pts, coarse, coarse, 1.0, 0.0, 0.0)
+    assert np.hypot(*(res.pose[:2] - true[:2])) < 0.012
+    assert abs(res.pose[2] - true[2]) < math.radians(0.5)
+
+
+def test_corridor_is_degenerate_along_its_axis_and_the_prior_is_kept():
+    w = corridor_world(length_m=40.0)
+    g = _map(w, [np.array([x, 0.0, 0.0]) for x in np.arange(13.0, 18.01, 0.25)], n=1440, reach=2.5)
+    true = np.array([15.7, 0.0, 0.0])
+    pts = _scan(w, true, n=1440, reach=2.5)
+    prior = true + np.array([0.2, 0.05, 0.0])
+    res = match_least_squares(g.match, g.origin_xy, g.resolution_m, g.unknown_prob, pts, prior, prior, 1.0, 0.5, 5.0)
+    deg = analyse_degeneracy(res.information, 0.08)
+    assert deg.degenerate
+    assert abs(abs(deg.direction_xy[0]) - 1.0) < 0.05  # along x, the corridor's axis
+    fixed = remap_along_degenerate(res.pose, prior, deg)
+    assert abs(fixed[0] - prior[0]) < 0.02  # along the corridor: the motion prior
+    assert abs(fixed[1] - true[1]) < 0.015  # across it: the scan
+
+
+def test_room_is_not_degenerate(room):
+    w, g = room
+    true = np.array([0.1, 0.1, 0.1])
+    res = match_least_squares(g.match, g.origin_xy, g.resolution_m, g.unknown_prob, _scan(w, true), true, true, 1.0, 0.0, 0.0)
+    deg = analyse_degeneracy(res.information, 0.08)
+    assert not deg.degenerate and deg.ratio > 0.2
