@@ -23,7 +23,7 @@ app = typer.Typer(
 )
 
 # The stage modules, in the order their commands appear in --help.
-_COMMAND_MODULES = ("world", "simulate", "convert", "layout", "emulate", "slam", "evaluate", "study")
+_COMMAND_MODULES = ("pipeline", "world", "simulate", "convert", "layout", "emulate", "slam", "evaluate", "study")
 
 for _name in _COMMAND_MODULES:
     if importlib.util.find_spec(f"tofslam.cli.{_name}") is None:  # DEV-ONLY guard, removed once all land
