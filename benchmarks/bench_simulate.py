@@ -81,7 +81,7 @@ def main() -> None:
           f"{result.pitch_range_deg[0]:+.2f}..{result.pitch_range_deg[1]:+.2f} deg")
     print(f"messages              {result.message_counts}")
     print(f"imports               {import_s:.2f} s (not in the wall time)")
-    print(f"stages                " + ", ".join(f"{k} {v:.2f}" for k, v in result.timings_s.items()))
+    print("stages                " + ", ".join(f"{k} {v:.2f}" for k, v in result.timings_s.items()))
     print(f"wall time             {wall:.2f} s  (target <= 15 s)")
     print(f"CPU time              {cpu_s:.2f} s ({cpu_s / wall:.2f} cores busy on average; load average {load:.2f} "
           f"from everything on this {os.cpu_count()}-core machine)")

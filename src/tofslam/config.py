@@ -8,8 +8,6 @@ problem in one line.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -120,20 +118,10 @@ def model_to_yaml(model: BaseModel) -> str:
 
 
 def atomic_write_text(path: Path, text: str) -> None:
-    """Write a text file under a temporary name and rename it into place."""
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as fh:
-            fh.write(text)
-        from tofslam.io.output import default_mode
+    """Write a UTF-8 text file under a temporary name and rename it into place."""
+    from tofslam.io.output import atomic_write_bytes
 
-        os.chmod(tmp, default_mode(directory=False))
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    atomic_write_bytes(Path(path), text.encode("utf-8"))
 
 
 __all__ = [

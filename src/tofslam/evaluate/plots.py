@@ -6,8 +6,6 @@ renamed into place.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -16,6 +14,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from tofslam.evaluate.mapview import occupancy_display
+from tofslam.io.output import save_figure
 
 if TYPE_CHECKING:
     from tofslam.io.maps import OccupancyMap
@@ -36,20 +35,7 @@ def _figure(nrows: int = 1, ncols: int = 1, size=(8.0, 6.0)):
 
 def save_png(fig, path: Path, dpi: int = 120) -> Path:
     """Write ``fig`` to ``path`` atomically and close it."""
-    import matplotlib.pyplot as plt
-
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".png", dir=path.parent)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=dpi, bbox_inches="tight", format="png")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    finally:
-        plt.close(fig)
-    return path
+    return save_figure(fig, path, dpi=dpi, bbox_inches="tight")
 
 
 def _mark_start(ax, xy: np.ndarray) -> None:

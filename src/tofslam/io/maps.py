@@ -12,8 +12,6 @@ free (probability < 0.196) = 254 (white), unknown (NaN or in between) = 205.
 from __future__ import annotations
 
 import io
-import os
-import tempfile
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -21,6 +19,7 @@ import numpy as np
 
 from tofslam.config import atomic_write_text
 from tofslam.errors import ConfigError
+from tofslam.io.output import atomic_write_bytes
 
 OCCUPIED_THRESH = 0.65
 FREE_THRESH = 0.196
@@ -67,18 +66,6 @@ def occupancy_to_pixels(probability: np.ndarray) -> np.ndarray:
     return np.ascontiguousarray(pixels[::-1])
 
 
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def write_occupancy_map(
     stem: Path, probability: np.ndarray, resolution_m: float, origin_xy: np.ndarray
 ) -> tuple[Path, Path, Path]:
@@ -115,10 +102,10 @@ def write_occupancy_map(
     h, w = pixels.shape
     pgm = f"P5\n{w} {h}\n255\n".encode("ascii") + pixels.tobytes()
     pgm_path, yaml_path, png_path = (stem.with_name(stem.name + s) for s in (".pgm", ".yaml", ".png"))
-    _atomic_write_bytes(pgm_path, pgm)
+    atomic_write_bytes(pgm_path, pgm)
     png = io.BytesIO()
     Image.fromarray(pixels).save(png, format="PNG")
-    _atomic_write_bytes(png_path, png.getvalue())
+    atomic_write_bytes(png_path, png.getvalue())
     # repr() of a float is the shortest text that reads back to the same value.
     yaml_text = (
         f"image: {pgm_path.name}\n"

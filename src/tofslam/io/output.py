@@ -27,6 +27,49 @@ def default_mode(directory: bool) -> int:
     return (0o777 if directory else 0o666) & ~_umask()
 
 
+@contextlib.contextmanager
+def atomic_path(path: Path) -> Iterator[Path]:
+    """Yield a temporary file name beside ``path`` (same suffix); rename it to ``path`` on success.
+
+    For writers that want a file name (matplotlib's savefig, trimesh's export). On an exception
+    the temporary file is removed and ``path`` is left untouched.
+    """
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=path.suffix or ".tmp", dir=path.parent)
+    os.close(fd)
+    try:
+        yield Path(tmp)
+        os.chmod(tmp, default_mode(directory=False))
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def atomic_write_bytes(path: Path, data: bytes) -> None:
+    """Write bytes under a temporary name and rename them into place."""
+    with atomic_path(path) as tmp:
+        tmp.write_bytes(data)
+
+
+def save_figure(fig, path: Path, **savefig_kwargs) -> Path:
+    """Write a matplotlib figure as a PNG atomically; close it if pyplot manages it.
+
+    A bare ``matplotlib.figure.Figure`` (safe off the main thread) needs no closing, and pyplot
+    is not imported for it.
+    """
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, format="png", **savefig_kwargs)
+    finally:
+        if getattr(fig.canvas, "manager", None) is not None:
+            import matplotlib.pyplot as plt
+
+            plt.close(fig)
+    return Path(path)
+
+
 def check_output_path(out: Path, force: bool) -> None:
     """Refuse an existing output path unless ``force``."""
     out = Path(out)

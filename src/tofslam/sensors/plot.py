@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
+from tofslam.io.output import atomic_write_bytes
 from tofslam.sensors.layout import Layout
 from tofslam.sensors.vl53l1x import FOV_DEG
 
@@ -18,22 +19,6 @@ def cone_outline_base(sensor, length_m: float, half_angle_deg: float = FOV_DEG /
     rim_sensor = np.column_stack([np.ones_like(phi), t * np.cos(phi), t * np.sin(phi)])
     rim_sensor *= length_m / np.linalg.norm(rim_sensor, axis=1, keepdims=True)
     return rim_sensor @ sensor.rotation_base_sensor.T + sensor.position_base
-
-
-def _atomic_write_bytes(path: Path, data: bytes) -> None:
-    """Write bytes under a temporary name and rename (tofslam.config has the text version only)."""
-    import os
-    import tempfile
-
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
 
 
 def draw_layout(layout: Layout, path: Path, cone_length_m: float = 0.35, dpi: int = 110) -> None:
@@ -104,4 +89,4 @@ def draw_layout(layout: Layout, path: Path, cone_length_m: float = 0.35, dpi: in
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=dpi)
     plt.close(fig)
-    _atomic_write_bytes(Path(path), buf.getvalue())
+    atomic_write_bytes(Path(path), buf.getvalue())

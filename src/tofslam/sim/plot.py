@@ -2,12 +2,11 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from tofslam.io.output import save_figure
 from tofslam.sim.flight import FlightLog
 from tofslam.sim.mission import Mission
 
@@ -58,12 +57,4 @@ def plot_trajectory(path: Path, world, log: FlightLog, mission: Mission, title: 
     ax.set_title(f"{title}\nwalls cut at z = {z_cut:.2f} m", fontsize=9)
     ax.legend(loc="upper left", fontsize=7)
     ax.grid(alpha=0.2)
-    path = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".png", dir=path.parent)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, format="png", bbox_inches="tight")
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    save_figure(fig, Path(path), bbox_inches="tight")

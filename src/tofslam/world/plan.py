@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -114,16 +112,7 @@ def draw_plan(world: World, out: Path, height_m: float = 1.2) -> list[float]:
             handles.append(Line2D([], [], color="#7a5c1e", lw=1, ls="--", label="slab opening"))
     fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), 3 * n), fontsize=8, frameon=False)
     fig.tight_layout(rect=(0, 0.04 * (1 + (len(handles) > 3 * n)), 1, 1))
-    out = Path(out)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{out.name}.", suffix=".png", dir=out.parent)
-    os.close(fd)
-    try:
-        fig.savefig(tmp, dpi=150, format="png")
-        os.replace(tmp, out)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    finally:
-        plt.close(fig)
+    from tofslam.io.output import save_figure
+
+    save_figure(fig, Path(out), dpi=150)
     return heights

@@ -7,8 +7,6 @@ metres, z up) loaded with trimesh.
 
 from __future__ import annotations
 
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -142,15 +140,10 @@ class World:
         if suffix not in MESH_SUFFIXES:
             raise WorldError(f"{path}: unsupported mesh format '{suffix}' (expected one of {', '.join(MESH_SUFFIXES)})")
         mesh = trimesh.Trimesh(self.vertices, self.faces, process=False)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=suffix, dir=path.parent)
-        os.close(fd)
-        try:
+        from tofslam.io.output import atomic_path
+
+        with atomic_path(path) as tmp:
             mesh.export(tmp, file_type=suffix[1:])
-            os.replace(tmp, path)
-        except BaseException:
-            Path(tmp).unlink(missing_ok=True)
-            raise
 
 
 def _free_in_building(b: CompiledBuilding, points: np.ndarray) -> np.ndarray:
