@@ -45,7 +45,7 @@ submaps:
   num_scans: 40
 matcher:
   occupied_space_weight: 1.0
-  translation_weight: 2.0
+  translation_weight: 0.75
   rotation_weight: 20.0
   max_iterations: 20
   degeneracy_ratio: 0.2
@@ -53,6 +53,10 @@ matcher:
   max_unmapped_share: 0.5
   max_innovation_chi2: 13.8
   position_sigma_m: 0.03
+  keep_matched_position: true
+  free_space_weight: 0.0
+  free_space_hit_margin_m: 0.2
+  free_space_max_rays: 300
 correlative:
   mode: auto
   linear_window_m: 0.2

@@ -53,6 +53,10 @@ matcher:
   max_unmapped_share: 0.5
   max_innovation_chi2: 13.8
   position_sigma_m: 0.03
+  keep_matched_position: false
+  free_space_weight: 0.0
+  free_space_hit_margin_m: 0.2
+  free_space_max_rays: 300
 correlative:
   mode: auto
   linear_window_m: 0.2

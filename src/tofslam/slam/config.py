@@ -130,7 +130,9 @@ class MatcherConfig(StrictModel):
     """Least-squares scan matcher on the smooth grid (Cartographer's ceres_scan_matcher)."""
 
     occupied_space_weight: float = Field(1.0, gt=0.0)
-    translation_weight: float = Field(2.0, ge=0.0, description="pull toward the predicted position, per metre")
+    translation_weight: float = Field(
+        0.75, ge=0.0, description="pull toward the predicted position, per metre (2.0 measured worse with the matched node position)"
+    )
     rotation_weight: float = Field(20.0, ge=0.0, description="pull toward the IMU-predicted yaw, per radian")
     max_iterations: int = Field(20, ge=1)
     degeneracy_ratio: float = Field(
@@ -146,6 +148,18 @@ class MatcherConfig(StrictModel):
     position_sigma_m: float = Field(
         0.03, gt=0.0, description="motion filter: std of a matched position along its best-constrained direction"
     )
+    keep_matched_position: bool = Field(
+        True,
+        description="the node takes the matched position (true) or the motion filter's fused one (false; measured worse: "
+        "the filter's prediction lags the motion, and fusing it on top of the prior pull shortens every step)",
+    )
+    free_space_weight: float = Field(
+        0.0, ge=0.0,
+        description="cost of a sample seen empty (no-target cone, or before a hit) landing on an occupied cell, relative to a hit's "
+        "(0 = off; 0.5-2.0 measured no gain on thesis-a/b 8-sensor rows)",
+    )
+    free_space_hit_margin_m: float = Field(0.2, ge=0.0, description="free samples of a hit ray stop this short of the hit")
+    free_space_max_rays: int = Field(300, ge=0, description="rays per scan whose free samples enter the match (evenly sub-sampled)")
 
 
 class CorrelativeConfig(StrictModel):
@@ -236,11 +250,14 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         "loop_closure": {"min_score": 0.65, "optimize_every_n_nodes": 90},
     },
     "sparse": {
-        # A dozen readings per cycle: the multizone settings measured best (a coarser grid and
-        # stronger priors, the thesis's remedy in 4.2.1.4, measured worse here); only the
-        # minimum hit counts are lower.
+        # A dozen readings per cycle: the multizone grid settings measured best (a coarser grid,
+        # the thesis's remedy in 4.2.1.4, measured worse here); the minimum hit counts are lower.
         "scan": {"min_hits": 5},
         "loop_closure": {"min_hits": 12},
+        # 13x2x2 measured the same or worse with the multizone prior settings (55.8 vs 55.3 cm at
+        # translation_weight 1.5; 88 cm at 0.75): a dozen readings per cycle need the firmer pull
+        # and the filter's fused position.
+        "matcher": {"translation_weight": 2.0, "keep_matched_position": False},
     },
 }
 

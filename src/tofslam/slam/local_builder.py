@@ -2,7 +2,12 @@
 
 Position and velocity are carried by the horizontal Kalman filter of :mod:`tofslam.slam.motion`
 (accelerometer between scans, matched positions with their covariance at each scan); yaw is
-propagated with the gyro and corrected by the matcher.
+propagated with the gyro and corrected by the matcher. The filter gives the prediction (the
+matcher's start and prior) and the velocity for motion compensation; the node itself keeps the
+matched position (``matcher.keep_matched_position``): on thesis-a the filter's prediction lags
+the motion (its velocity is ~13 % short: the accelerometer's horizontal force is partly absorbed
+by the gravity filter), and fusing it into the node on top of the matcher's prior pull shortened
+every step (the trajectory came out ~2.5 % too short, a steady drift).
 
 Follows Cartographer's ``LocalTrajectoryBuilder2D`` (Hess et al. 2016, section IV), adapted to
 sparse time-of-flight arrays:
@@ -13,7 +18,8 @@ sparse time-of-flight arrays:
 * floor and ceiling hits are dropped with a z band relative to the drone (min_z/max_z);
   free-space rays are clipped where they leave the band;
 * matching: a real-time correlative search when the prediction is uncertain, then least squares
-  on the bicubic grid with translation/rotation priors (:mod:`tofslam.slam.matching`);
+  on the bicubic grid with translation/rotation priors (:mod:`tofslam.slam.matching`), optionally
+  with free-space evidence (``matcher.free_space_weight``; off by default: measured no gain);
 * a corridor-like scan (a translation direction with little information) keeps the motion
   prior along that direction instead of sliding (solution remapping);
 * two overlapping active submaps, each new scan inserted into both; the older one is finished
@@ -33,6 +39,7 @@ from tofslam.slam.imu import AttitudeTrack
 from tofslam.slam.motion import HorizontalKalman
 from tofslam.slam.matching import (
     analyse_degeneracy,
+    free_space_samples,
     match_correlative,
     match_least_squares,
     remap_along_degenerate,
@@ -317,7 +324,8 @@ class LocalTrajectoryBuilder:
         dt = (stamp_ns - self._last_ns) * 1e-9
         psi = tr.yaw_at(np.array([self._last_ns, stamp_ns]))
         dv = np.zeros(2)
-        if self.cfg.imu.use_accelerometer_velocity:
+        # Across an IMU gap the integral holds one sample for the whole gap: constant velocity instead.
+        if self.cfg.imu.use_accelerometer_velocity and not tr.gap_overlaps(self._last_ns, stamp_ns):
             vi = tr.velocity_integral_at(np.array([self._last_ns, stamp_ns]))
             dv = rot2(self._pose[2] - psi[0]) @ (vi[1] - vi[0])
         return dt, dv, float(psi[1] - psi[0])
@@ -436,9 +444,16 @@ class LocalTrajectoryBuilder:
                 )
                 used_corr = True
             m = cfg.matcher
+            free_pts = None
+            if m.free_space_weight > 0:
+                free_pts = free_space_samples(
+                    scan.hit_origins_xy, scan.hits_xy, scan.free_origins_xy, scan.free_ends_xy, g.resolution_m,
+                    m.free_space_hit_margin_m, m.free_space_hit_margin_m, m.free_space_max_rays,
+                )
             res = match_least_squares(
                 g.match, g.origin_xy, g.resolution_m, g.unknown_prob, pts, init, pred,
                 m.occupied_space_weight, m.translation_weight, m.rotation_weight, m.max_iterations,
+                free_pts, m.free_space_weight,
             )
             deg = analyse_degeneracy(res.information, m.degeneracy_ratio)
             match_cov = res.translation_covariance(m.position_sigma_m, cfg.pose_graph.degenerate_sigma_m)
@@ -472,7 +487,8 @@ class LocalTrajectoryBuilder:
                 # Scan and IMU disagree beyond chance: one of them is wrong (slip, wrong match).
                 flags.append("inconsistent")
             self.kf.update_position(pose[:2], R)
-            pose[:2] = self.kf.position
+            if not cfg.matcher.keep_matched_position:
+                pose[:2] = self.kf.position
         else:
             self.kf.x[:2] = pose[:2]
         # A correlative search next time after a bad or missing match or an input gap; the

@@ -5,6 +5,11 @@
   over the 2D pose T = (x, y, th), with P_smooth the bicubic (Catmull-Rom, as Ceres'
   ``BiCubicInterpolator``) interpolation of the cell probabilities. There is no Ceres for
   Python, so this is a hand-written Levenberg-Marquardt in numba on the 3x3 normal equations.
+  Optional free-space term: samples the scan saw as empty (along no-target cones up to the
+  reach, and before each hit; :func:`free_space_samples`) add ``(w_free * w_occ/sqrt(N) *
+  max(0, P_smooth(T f_j) - P_unknown))^2``: only cells believed occupied cost, unknown and free
+  cells are neutral, so a cone that reaches into a mapped wall says "too close" in a direction
+  the hits may not constrain (a corridor's length).
 * :func:`match_correlative` is the real-time correlative matcher (Olson 2009; Cartographer's
   ``RealTimeCorrelativeScanMatcher2D``): exhaustive search over a window of poses, scored by the
   mean cell probability with a penalty on distance from the prior; used first when the
@@ -70,7 +75,7 @@ def bicubic(prob, gx, gy, unknown):
 
 
 @nb.njit(cache=True)
-def _cost_and_normal_eqs(prob, ox, oy, res, unknown, pts, pose, prior, w_occ, w_t, w_r, with_priors):
+def _cost_and_normal_eqs(prob, ox, oy, res, unknown, pts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, with_priors):
     n = pts.shape[0]
     s = w_occ / math.sqrt(max(n, 1))
     cs = math.cos(pose[2])
@@ -96,6 +101,28 @@ def _cost_and_normal_eqs(prob, ox, oy, res, unknown, pts, pose, prior, w_occ, w_
             for b in range(3):
                 H[a, b] += J[a] * J[b]
         cost += r_i * r_i
+    # Free-space evidence: a sample the scan saw as empty costs only where the grid believes
+    # occupied (above the unknown value); unknown and free cells are neutral to it. Weighted
+    # like a hit point (same 1/sqrt(N) scale) times w_free.
+    sf = w_free * s
+    for i in range(free_pts.shape[0]):
+        px = free_pts[i, 0]
+        py = free_pts[i, 1]
+        qx = cs * px - sn * py + pose[0]
+        qy = sn * px + cs * py + pose[1]
+        val, dgx, dgy = bicubic(prob, (qx - ox) / res, (qy - oy) / res, unknown)
+        if val <= unknown:
+            continue
+        r_i = sf * (val - unknown)
+        jx = sf * dgx / res
+        jy = sf * dgy / res
+        jt = jx * (-sn * px - cs * py) + jy * (cs * px - sn * py)
+        J = (jx, jy, jt)
+        for a in range(3):
+            g[a] += J[a] * r_i
+            for b in range(3):
+                H[a, b] += J[a] * J[b]
+        cost += r_i * r_i
     if with_priors:
         for a in range(2):
             ra = w_t * (pose[a] - prior[a])
@@ -110,9 +137,9 @@ def _cost_and_normal_eqs(prob, ox, oy, res, unknown, pts, pose, prior, w_occ, w_
 
 
 @nb.njit(cache=True)
-def _lm_solve(prob, ox, oy, res, unknown, pts, initial, prior, w_occ, w_t, w_r, max_iterations):
+def _lm_solve(prob, ox, oy, res, unknown, pts, free_pts, w_free, initial, prior, w_occ, w_t, w_r, max_iterations):
     pose = initial.copy()
-    cost, H, g, score = _cost_and_normal_eqs(prob, ox, oy, res, unknown, pts, pose, prior, w_occ, w_t, w_r, True)
+    cost, H, g, score = _cost_and_normal_eqs(prob, ox, oy, res, unknown, pts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, True)
     lam = 1e-3
     for _ in range(max_iterations):
         A = H.copy()
@@ -121,7 +148,7 @@ def _lm_solve(prob, ox, oy, res, unknown, pts, initial, prior, w_occ, w_t, w_r, 
         step = -np.linalg.solve(A, g)
         cand = pose + step
         c_cost, c_H, c_g, c_score = _cost_and_normal_eqs(
-            prob, ox, oy, res, unknown, pts, cand, prior, w_occ, w_t, w_r, True
+            prob, ox, oy, res, unknown, pts, free_pts, w_free, cand, prior, w_occ, w_t, w_r, True
         )
         if c_cost < cost:
             pose = cand
@@ -136,7 +163,7 @@ def _lm_solve(prob, ox, oy, res, unknown, pts, initial, prior, w_occ, w_t, w_r, 
             lam *= 10.0
             if lam > 1e6:
                 break
-    cost_pts, H_pts, _, score = _cost_and_normal_eqs(prob, ox, oy, res, unknown, pts, pose, prior, w_occ, w_t, w_r, False)
+    cost_pts, H_pts, _, score = _cost_and_normal_eqs(prob, ox, oy, res, unknown, pts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, False)
     return pose, cost, H_pts, score, cost_pts
 
 
@@ -189,6 +216,8 @@ def match_least_squares(
     translation_weight: float,
     rotation_weight: float,
     max_iterations: int = 20,
+    free_points_xy: np.ndarray | None = None,
+    free_space_weight: float = 0.0,
 ) -> MatchResult:
     """Refine a scan pose on the smooth grid (see module docstring).
 
@@ -198,15 +227,72 @@ def match_least_squares(
         points_xy: (N, 2) hit points in the scan frame, metres.
         initial_pose, prior_pose: (3,) x, y, yaw; the search starts at ``initial_pose`` and the
             translation/rotation priors pull toward ``prior_pose``.
+        free_points_xy: (M, 2) samples the scan saw as empty (along no-target cones and before
+            each hit), scan frame; each costs ``free_space_weight`` times a hit's weight times
+            its excess probability over ``unknown_prob`` (see :func:`free_space_samples`).
+        free_space_weight: 0 = free space ignored (Cartographer's matcher).
     """
     pts = np.ascontiguousarray(points_xy, np.float64)
+    free = np.zeros((0, 2)) if free_points_xy is None or free_space_weight <= 0 else free_points_xy
+    free = np.ascontiguousarray(free, np.float64)
     pose, cost, H, score, cost_pts = _lm_solve(
         grid_prob, float(origin_xy[0]), float(origin_xy[1]), float(resolution_m), float(unknown_prob),
-        pts, np.asarray(initial_pose, np.float64),
+        pts, free, float(free_space_weight), np.asarray(initial_pose, np.float64),
         np.asarray(prior_pose, np.float64), float(occupied_space_weight), float(translation_weight),
         float(rotation_weight), int(max_iterations),
     )
     return MatchResult(pose, float(score), H, float(cost), float(cost_pts), len(pts))
+
+
+def free_space_samples(
+    hit_origins_xy: np.ndarray,
+    hits_xy: np.ndarray,
+    free_origins_xy: np.ndarray,
+    free_ends_xy: np.ndarray,
+    spacing_m: float,
+    hit_margin_m: float,
+    min_distance_m: float,
+    max_rays: int,
+) -> np.ndarray:
+    """(M, 2) points a scan observed as empty: along no-target rays to their end, along hit rays
+    up to ``hit_margin_m`` before the hit; evenly from ``min_distance_m`` off the sensor to that
+    stop point (both included), at most ``spacing_m`` apart. All inputs (K, 2) metres, scan frame.
+
+    At most ``max_rays`` rays are used (evenly sub-sampled, no-target rays first: they carry the
+    evidence hits cannot give, "no wall along this cone up to the reach").
+    """
+    o = np.concatenate([np.asarray(free_origins_xy, np.float64), np.asarray(hit_origins_xy, np.float64)])
+    e = np.concatenate([np.asarray(free_ends_xy, np.float64), np.asarray(hits_xy, np.float64)])
+    n_free = len(free_ends_xy)
+    if len(o) == 0 or max_rays <= 0:
+        return np.zeros((0, 2))
+    if len(o) > max_rays:
+        k_free = min(n_free, max_rays)
+        sel_f = np.linspace(0, n_free - 1, k_free).round().astype(np.int64) if k_free else np.zeros(0, np.int64)
+        k_hit = max_rays - k_free
+        n_hit = len(o) - n_free
+        sel_h = n_free + np.linspace(0, n_hit - 1, k_hit).round().astype(np.int64) if k_hit and n_hit else np.zeros(0, np.int64)
+        sel = np.concatenate([sel_f, sel_h])
+        o, e = o[sel], e[sel]
+        n_free = len(sel_f)
+    d = e - o
+    length = np.linalg.norm(d, axis=1)
+    stop = length.copy()
+    stop[n_free:] -= hit_margin_m
+    # ceil + 1 samples, evenly from min_distance_m to the stop point (both included).
+    span = np.maximum(stop - min_distance_m, 0.0)
+    m = np.ceil(span / spacing_m - 1e-9).astype(np.int64) + 1
+    m[stop < min_distance_m] = 0
+    total = int(m.sum())
+    if total == 0:
+        return np.zeros((0, 2))
+    ray = np.repeat(np.arange(len(o)), m)
+    start = np.cumsum(m) - m
+    k = np.arange(total) - np.repeat(start, m)
+    step = span[ray] / np.maximum(m[ray] - 1, 1)
+    dist = min_distance_m + k * step
+    u = d[ray] / np.maximum(length[ray], 1e-12)[:, None]
+    return o[ray] + dist[:, None] * u
 
 
 @nb.njit(cache=True)
