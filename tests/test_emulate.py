@@ -288,3 +288,22 @@ def test_background_kernels_never_see_a_reused_buffer(dense_no_world: Path, tmp_
     slowed = open_recording(emulate(dense_no_world, tmp_path / "slow", cfg).out_dir).tof_points()
     assert len(fast) == len(slowed) > 0
     assert np.array_equal(fast.points_base, slowed.points_base, equal_nan=True)
+
+
+@pytest.mark.parametrize("key, value", [("seed", -1), ("cycle_ms", 0.001)])
+def test_emulate_config_refuses_out_of_range(key, value) -> None:
+    from tofslam.config import validate_model
+    from tofslam.emulate import EmulateConfig
+    from tofslam.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=f"key '{key}'"):
+        validate_model(EmulateConfig, {key: value}, "cfg")
+
+
+def test_emulate_config_checks_gazebo_keys() -> None:
+    from tofslam.config import validate_model
+    from tofslam.emulate import EmulateConfig
+    from tofslam.errors import ConfigError
+
+    with pytest.raises(ConfigError, match=r"gazebo\.bogus_key.*unknown key"):
+        validate_model(EmulateConfig, {"gazebo": {"bogus_key": 1}}, "cfg")

@@ -22,8 +22,12 @@ def test_pipeline_short_flight_end_to_end(tmp_path: Path) -> None:
     est = read_tum(out / "run" / "trajectory.tum")
     assert est.duration_s > 0.8 * gt.duration_s
     metrics = json.loads((out / "run" / "metrics.json").read_text())
-    text = json.dumps(metrics)
-    assert "Cumulated RMS" in text or "cumulated" in text
+    # Measured at about 24 cm cumulated / 9 cm ATE / 97 % tracked on this 12 s stretch (rooms
+    # S1-S2 of thesis-a, physical model, IMU noise on); the bounds leave room for other seeds
+    # and would be far exceeded by IMU dead reckoning or a matcher that does not match.
+    assert metrics["thesis"]["cumulated_rms_error_m"] < 0.6
+    assert metrics["standard"]["ate_se3_m"]["rmse"] < 0.25
+    assert metrics["health"]["tracked_share"] > 0.8 and not metrics["health"]["lost"]
     # the 8-sensor ring at 3x3 zones is what the sparse recording holds
     tof = open_recording(out / "sparse").tof_points()
     assert set(np.unique(tof.sensor)) == set(range(8)) and set(np.unique(tof.zone)) == set(range(9))
@@ -52,3 +56,12 @@ def test_pipeline_bad_slam_key_refused_before_simulating(tmp_path: Path, capsys)
     err = capsys.readouterr().err.strip()
     assert rc == 2 and "not_a_key" in err and err.count("\n") == 0
     assert not (tmp_path / "x").exists()
+
+
+def test_pipeline_failure_leaves_no_output(tmp_path: Path, capsys) -> None:
+    """A stage failing late (no valid reading at a 1 cm max range) removes what was written."""
+    out = tmp_path / "fail"
+    rc = main(["pipeline", "--out", str(out), "--duration-s", "2", "--max-range", "0.01"])
+    err = capsys.readouterr().err.strip()
+    assert rc == 2 and err.startswith("error:") and "valid" in err
+    assert not out.exists()

@@ -36,6 +36,7 @@ from pydantic import Field
 
 from tofslam.config import StrictModel, atomic_write_text, model_to_yaml
 from tofslam.errors import BagError, ConfigError
+from tofslam.io.gazebo import GazeboImportConfig
 
 STATUS_NAMES = {0: "valid", 1: "sigma fail", 2: "signal fail", 4: "out of bounds", 7: "wraparound"}
 NEAR_POINT_M = 0.5
@@ -61,7 +62,8 @@ class EmulateConfig(StrictModel):
         source: ``recording`` (dense rays), ``cast`` (world mesh), ``auto`` (cast when the
             recording folder has world.ply).
         seed: seed of the physical model's range noise.
-        cycle_ms: override every sensor's cycle / sampling time (None: the mode's).
+        cycle_ms: override every sensor's cycle / sampling time (None: the mode's); at least
+            5 ms, faster than any VL53L1X mode (1x1 at 18.5 ms runs at 56 Hz, section 4.1).
         cast_spacing_deg: angular spacing of the sub-zone rays of the cast source.
         cast_range_m: rays are cast this far.
         no_return_range_m: thesis model, cast source: a ray without a hit counts as a point
@@ -79,15 +81,15 @@ class EmulateConfig(StrictModel):
     model: Literal["thesis", "physical"] = "physical"
     timing: Literal["zones", "thesis"] = "zones"
     source: Literal["auto", "recording", "cast"] = "auto"
-    seed: int = 0
-    cycle_ms: float | None = Field(None, gt=0)
+    seed: int = Field(0, ge=0)
+    cycle_ms: float | None = Field(None, ge=5.0)
     cast_spacing_deg: float = Field(0.5, gt=0.01, le=10.0)
     cast_range_m: float = Field(8.0, gt=0)
     no_return_range_m: float = Field(4.0, gt=0)
     reflectance: float = Field(0.88, gt=0, le=1.0)
     dense_topics: list[str] = Field(default_factory=lambda: ["/lidar/top", "/lidar/bottom"], min_length=1)
     bag_format: Literal["ros2", "ros1"] = "ros2"
-    gazebo: dict | None = None
+    gazebo: GazeboImportConfig | None = None
 
 
 @dataclass
@@ -174,7 +176,7 @@ def emulate(
     rec = open_recording(Path(recording))
     tmp_dense: Path | None = None
     try:
-        if is_gazebo_bag(rec.topics, (cfg.gazebo or {}).get("link_states_topic", "/gazebo/link_states")):
+        if is_gazebo_bag(rec.topics, (cfg.gazebo or GazeboImportConfig()).link_states_topic):
             rec, tmp_dense = _convert_gazebo(rec, out, cfg, progress)
             warnings.append(f"converted Gazebo bag {Path(recording).name} to a temporary dense recording (tofslam.io.gazebo)")
         return _emulate(rec, out, cfg, layout, force, progress, warnings, t_start, Path(recording))
@@ -185,13 +187,12 @@ def emulate(
 
 def _convert_gazebo(rec, out: Path, cfg: EmulateConfig, progress: Progress | None):
     try:
-        from tofslam.io.gazebo import GazeboImportConfig, convert_gazebo_bag
+        from tofslam.io.gazebo import convert_gazebo_bag
     except ImportError as exc:  # pragma: no cover - the module ships with tofslam
         raise BagError(f"{rec.bag_path}: a Gazebo bag needs tofslam.io.gazebo ({exc})") from None
-    from tofslam.config import validate_model
     from tofslam.io.bag import open_recording
 
-    gcfg = validate_model(GazeboImportConfig, cfg.gazebo or {}, "emulate config key 'gazebo'")
+    gcfg = cfg.gazebo or GazeboImportConfig()
     out.parent.mkdir(parents=True, exist_ok=True)
     tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.gazebo.", dir=out.parent))
     dense = tmp / "dense"

@@ -12,6 +12,7 @@ in standard files, each stage in its own sub-folder that appears whole or not at
 
 from __future__ import annotations
 
+import shutil
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -89,6 +90,7 @@ def run_pipeline(config: PipelineConfig, out: Path, force: bool = False, progres
         resolve_config(config.slam, "multizone", source="pipeline config key slam")
     if out.exists() and not out.is_dir():
         raise ConfigError(f"{out}: output path is a file, expected a folder")
+    created_out = not out.exists()
     out.mkdir(parents=True, exist_ok=True)
 
     def staged(prefix: str) -> Callable[[str, float, float], None] | None:
@@ -96,9 +98,28 @@ def run_pipeline(config: PipelineConfig, out: Path, force: bool = False, progres
             return None
         return lambda stage, done, total: progress(f"{prefix}:{stage}", done, total)
 
-    atomic_write_text(out / "pipeline.yaml", model_to_yaml(config))
-    sim = simulate(config.simulate, out / "recording", force=force, progress=staged("simulate"))
-    emu = emulate(out / "recording", out / "sparse", config.emulate, force=force, progress=staged("emulate"))
-    slam_progress = None if progress is None else (lambda share: progress("slam", share, 1.0))
-    slam = run_slam(out / "sparse", config=config.slam or None, out_dir=out / "run", force=force, progress=slam_progress)
+    # Each stage's folder appears whole (the stages stage their own outputs). Staging all of
+    # OUT at once would leave the run's recording.txt pointing at the temporary name, so a
+    # failure instead removes what this call wrote, leaving OUT as it was.
+    written: list[Path] = []
+    try:
+        atomic_write_text(out / "pipeline.yaml", model_to_yaml(config))
+        written.append(out / "pipeline.yaml")
+        sim = simulate(config.simulate, out / "recording", force=force, progress=staged("simulate"))
+        written.append(out / "recording")
+        emu = emulate(out / "recording", out / "sparse", config.emulate, force=force, progress=staged("emulate"))
+        written.append(out / "sparse")
+        slam_progress = None if progress is None else (lambda share: progress("slam", share, 1.0))
+        slam = run_slam(out / "sparse", config=config.slam or None, out_dir=out / "run", force=force,
+                        progress=slam_progress)
+    except BaseException:
+        if created_out:
+            shutil.rmtree(out, ignore_errors=True)
+        else:
+            for path in written:
+                if path.is_dir():
+                    shutil.rmtree(path, ignore_errors=True)
+                else:
+                    path.unlink(missing_ok=True)
+        raise
     return PipelineResult(out, sim, emu, slam)

@@ -60,3 +60,10 @@ def test_valid_round_trip(tmp_path: Path) -> None:
 def test_missing_file() -> None:
     with pytest.raises(ConfigError, match="cannot read file"):
         load_yaml_model(Outer, Path("/nonexistent/x.yaml"))
+
+
+def test_non_utf8_yaml_is_a_one_line_error(tmp_path: Path) -> None:
+    p = tmp_path / "bin.yaml"
+    p.write_bytes(b"name: \xff\xfe\n")
+    with pytest.raises(ConfigError, match="not UTF-8 text"):
+        load_yaml_model(Outer, p)

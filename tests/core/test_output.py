@@ -57,3 +57,12 @@ def test_outputs_get_plain_permissions(tmp_path: Path) -> None:
         atomic_write_text(tmp / "a.txt", "x")
     assert stat.S_IMODE(os.stat(out).st_mode) == default_mode(directory=True)
     assert stat.S_IMODE(os.stat(out / "a.txt").st_mode) == default_mode(directory=False)
+
+
+def test_suffix_checked(tmp_path: Path) -> None:
+    from tofslam.errors import ConfigError
+    from tofslam.io.output import check_output_path
+
+    with pytest.raises(ConfigError, match=r"plan\.jpg: expected a \.png file name"):
+        check_output_path(tmp_path / "plan.jpg", force=False, suffix=".png")
+    check_output_path(tmp_path / "plan.PNG", force=False, suffix=".png")

@@ -140,3 +140,12 @@ def test_layout_export_and_check(tmp_path: Path) -> None:
     assert len(load_layout(out).sensors) == 8
     assert main(["layout", "check", str(out)]) == 0
     assert main(["layout", "modes"]) == 0
+
+
+def test_inverted_body_envelope_is_refused() -> None:
+    from tofslam.config import validate_model
+    from tofslam.errors import ConfigError
+    from tofslam.sensors.layout import BodyEnvelope
+
+    with pytest.raises(ConfigError, match="z_min_m .* must be below z_max_m"):
+        validate_model(BodyEnvelope, {"z_min_m": 0.15, "z_max_m": -0.15}, "layout")

@@ -59,3 +59,12 @@ def test_malformed_rows_name_the_line(text, expected):
 def test_unreadable_file(tmp_path):
     with pytest.raises(MissionError, match="cannot read mission file"):
         load_mission(tmp_path / "missing.csv")
+
+
+def test_csv_with_byte_order_mark_reads(tmp_path) -> None:
+    """Excel's "CSV UTF-8" starts with a BOM; the header must still be recognised."""
+    p = tmp_path / "wp.csv"
+    p.write_bytes("x,y,z,yaw_deg\n1,2,1.2,90\n3,2,1.2,0\n".encode("utf-8-sig"))
+    mission = load_mission(p)
+    assert len(mission) == 2
+    np.testing.assert_allclose(mission.positions_xyz[1], [3.0, 2.0, 1.2])

@@ -54,7 +54,7 @@ def show_command(
     from tofslam.sensors.layout import load_layout
     from tofslam.sensors.plot import draw_layout
 
-    check_output_path(out, force)
+    check_output_path(out, force, suffix=".png")
     layout = load_layout(spec, mode)
     draw_layout(layout, out)
     _print_layout(layout)

@@ -25,7 +25,9 @@ def slam(
     from tofslam.slam import run_slam
 
     if dim.lower() != "2d":
-        raise SlamError(f"--dim {dim}: 3D SLAM is not implemented yet (use --dim 2d)")
+        raise SlamError(
+            f"--dim {dim}: 3D SLAM is not implemented yet (use --dim 2d)" if dim.lower() == "3d"
+            else f"--dim '{dim}': expected 2d or 3d")
     console = Console(stderr=True)
     with Progress(TextColumn("slam"), BarColumn(), TextColumn("{task.percentage:>3.0f}%"), TimeElapsedColumn(),
                   console=console, transient=True) as bar:

@@ -90,7 +90,7 @@ def show_command(
 
     world = load_world(name)
     out = out if out is not None else Path(f"{world.name}-plan.png")
-    check_output_path(out, force)
+    check_output_path(out, force, suffix=".png")
     draw_plan(world, out, height_m=height_m)
     _summary(world)
     typer.echo(f"wrote {out}")

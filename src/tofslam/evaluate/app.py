@@ -195,7 +195,10 @@ def default_ground_truth(run_dir: Path) -> Path:
     ref = Path(run_dir) / "recording.txt"
     if not ref.is_file():
         raise EvaluationError(f"{ref}: missing; give the ground truth with --ground-truth RECORDING_OR_TUM")
-    text = ref.read_text(encoding="utf-8").strip()
+    try:
+        text = ref.read_text(encoding="utf-8").strip()
+    except UnicodeDecodeError:
+        raise EvaluationError(f"{ref}: not UTF-8 text, expected the recording's path") from None
     if not text:
         raise EvaluationError(f"{ref}: empty; give the ground truth with --ground-truth RECORDING_OR_TUM")
     return Path(text.splitlines()[0].strip())
@@ -491,6 +494,8 @@ def load_metrics(run_dir: Path) -> dict:
         data = json.loads(path.read_text(encoding="utf-8"))
     except json.JSONDecodeError as exc:
         raise EvaluationError(f"{path}: not valid JSON (line {exc.lineno}: {exc.msg})") from None
+    except UnicodeDecodeError:
+        raise EvaluationError(f"{path}: not UTF-8 text, expected JSON") from None
     if not isinstance(data, dict) or "thesis" not in data:
         raise EvaluationError(f"{path}: not an evaluation result (no 'thesis' section)")
     return data

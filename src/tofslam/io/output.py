@@ -70,9 +70,18 @@ def save_figure(fig, path: Path, **savefig_kwargs) -> Path:
     return Path(path)
 
 
-def check_output_path(out: Path, force: bool) -> None:
-    """Refuse an existing output path unless ``force``."""
+def check_output_path(out: Path, force: bool, suffix: str | None = None) -> None:
+    """Refuse an existing output path unless ``force``, and one without the expected ``suffix``.
+
+    Raises:
+        OutputExistsError: ``out`` exists and not ``force``.
+        ConfigError: ``suffix`` given (e.g. ".png") and ``out`` does not end with it.
+    """
     out = Path(out)
+    if suffix is not None and out.suffix.lower() != suffix:
+        from tofslam.errors import ConfigError
+
+        raise ConfigError(f"{out}: expected a {suffix} file name (this command writes {suffix[1:].upper()} only)")
     if out.exists() and not force:
         raise OutputExistsError(f"{out}: output path exists (use --force to replace it)")
 

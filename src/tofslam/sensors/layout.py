@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from pydantic import Field, ValidationError
+from pydantic import Field, ValidationError, model_validator
 
 from tofslam.config import StrictModel, format_validation_error, read_yaml
 from tofslam.errors import ConfigError, LayoutError, SensorError
@@ -52,6 +52,12 @@ class BodyEnvelope(StrictModel):
     radius_m: float = Field(0.30, gt=0)
     z_min_m: float = -0.15
     z_max_m: float = 0.15
+
+    @model_validator(mode="after")
+    def _z_range_ordered(self) -> BodyEnvelope:
+        if self.z_min_m >= self.z_max_m:
+            raise ValueError(f"z_min_m ({self.z_min_m:g}) must be below z_max_m ({self.z_max_m:g})")
+        return self
 
 
 class SensorEntry(StrictModel):

@@ -140,7 +140,7 @@ def load_mission(path: Path) -> Mission:
     """
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        text = path.read_text(encoding="utf-8-sig")  # Excel writes a byte-order mark
     except (OSError, UnicodeDecodeError) as exc:
         reason = exc.strerror if isinstance(exc, OSError) else "not UTF-8 text"
         raise MissionError(f"{path}: cannot read mission file ({reason})") from None

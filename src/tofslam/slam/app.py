@@ -342,7 +342,9 @@ def run_slam(
         ConfigError: invalid config. BagError: unreadable recording. OutputExistsError.
     """
     if dim != "2d":
-        raise SlamError(f"--dim {dim}: 3D SLAM is not implemented yet (use --dim 2d)")
+        raise SlamError(
+            f"--dim {dim}: 3D SLAM is not implemented yet (use --dim 2d)" if dim.lower() == "3d"
+            else f"--dim '{dim}': expected 2d or 3d")
     if out_dir is not None:
         from tofslam.io.output import check_output_path
 

@@ -219,7 +219,7 @@ class SlamConfig(StrictModel):
     """Everything the 2D SLAM reads. Every key is used; unknown keys are errors."""
 
     family: Family | Literal["auto"] = "auto"
-    seed: int = Field(0, description="seeds the loop-closure sampling")
+    seed: int = Field(0, ge=0, description="seeds the loop-closure sampling")
     filter: RangeFilterConfig = RangeFilterConfig()
     imu: ImuConfig = ImuConfig()
     scan: ScanConfig = ScanConfig()
