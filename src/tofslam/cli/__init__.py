@@ -9,7 +9,6 @@ code; heavy imports happen inside the commands so ``tofslam --help`` is instant.
 from __future__ import annotations
 
 import importlib
-import importlib.util
 import sys
 
 import typer
@@ -26,8 +25,6 @@ app = typer.Typer(
 _COMMAND_MODULES = ("pipeline", "world", "simulate", "convert", "layout", "emulate", "slam", "evaluate", "study")
 
 for _name in _COMMAND_MODULES:
-    if importlib.util.find_spec(f"tofslam.cli.{_name}") is None:  # DEV-ONLY guard, removed once all land
-        continue
     importlib.import_module(f"tofslam.cli.{_name}").register(app)
 
 

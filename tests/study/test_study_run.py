@@ -1,0 +1,134 @@
+"""End to end: a tiny study through the CLI, a failing row, reuse, and the output-folder rules."""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+
+import pytest
+
+from tofslam.cli import main
+from tofslam.study import run_study
+
+ROWS = ["a-13-3x3-220ms-4m", "a-8-3x3-220ms-2.75m"]
+
+
+def _csv(path):
+    with open(path, newline="", encoding="utf-8") as fh:
+        return {r["row"]: r for r in csv.DictReader(fh)}
+
+
+def test_tiny_study_through_the_cli(tmp_path, capsys):
+    out = tmp_path / "study"
+    code = main(["study", "thesis-2d", "--out", str(out), "--rows", ",".join(ROWS), "--quick", "--quick-duration", "3", "--jobs", "2"])
+    assert code == 0
+    for name in ("results.md", "results.csv", "results.png", "study.json", "recordings/thesis-a/summary.json"):
+        assert (out / name).is_file(), name
+    table = _csv(out / "results.csv")
+    assert list(table) == ROWS
+    thesis = {"a-13-3x3-220ms-4m": 14.67, "a-8-3x3-220ms-2.75m": 89.5}
+    md = (out / "results.md").read_text(encoding="utf-8")
+    for name, rec in table.items():
+        assert rec["status"] == "ok", rec["error"]
+        metrics = json.loads((out / "runs" / name / "metrics.json").read_text(encoding="utf-8"))
+        cum = float(rec["cumulated_rms_cm"])
+        assert math.isfinite(cum) and cum > 0
+        assert cum == pytest.approx(metrics["thesis"]["cumulated_rms_error_m"] * 100, rel=1e-5)
+        assert float(rec["rms_x_cm"]) + float(rec["rms_y_cm"]) == pytest.approx(cum, rel=1e-4)
+        assert float(rec["ate_se3_rmse_cm"]) == pytest.approx(metrics["standard"]["ate_se3_m"]["rmse"] * 100, rel=1e-5)
+        assert float(rec["thesis_cumulated_rms_cm"]) == thesis[name]
+        assert float(rec["ratio_to_thesis"]) == pytest.approx(cum / thesis[name], rel=1e-4)
+        limit = 0.5 * thesis[name] if name != "a-8-3x3-220ms-2.75m" else 10.0
+        assert rec["target_met"] == ("yes" if cum <= limit else "no")
+        assert (out / "runs" / name / "trajectory.png").is_file()
+        assert f"| {name} |" in md and f"{cum:.2f}" in md
+    printed = capsys.readouterr().out
+    assert "ours vs thesis" in printed and ROWS[0] in printed
+
+
+FAILING_STUDY = """
+base: thesis-2d
+name: tiny
+quick_duration_s: 3.0
+rows:
+  - name: good
+    label: 8 sensors, 3x3, 220 ms, 2.75 m
+    layout: "ring:8"
+    mode: 3x3-33ms-long
+    cycle_ms: 220.0
+    max_range_m: 2.75
+    thesis: {cumulated_rms_cm: 89.5, source: "section 4.2.4"}
+  - name: blind
+    label: 8 sensors that see nothing beyond 5 cm
+    layout: "ring:8"
+    mode: 3x3-33ms-long
+    cycle_ms: 220.0
+    max_range_m: 0.05
+    thesis: {outcome: failed, source: "none"}
+targets:
+  - {name: half, max_ratio_to_thesis: 0.5}
+"""
+
+
+def test_a_failing_row_is_recorded_and_the_others_finish(tmp_path):
+    path = tmp_path / "tiny.yaml"
+    path.write_text(FAILING_STUDY, encoding="utf-8")
+    out = tmp_path / "study"
+    result = run_study(path, out, jobs=1, quick=True)
+    by_name = {r.row.name: r for r in result.rows}
+    assert by_name["good"].ok and by_name["good"].figure("cumulated_rms_m") > 0
+    blind = by_name["blind"]
+    assert not blind.ok and blind.run.error.startswith("SlamError: ") and "no valid range readings" in blind.run.error
+    assert result.n_failed == 1
+    table = _csv(out / "results.csv")
+    assert table["blind"]["status"] == "failed" and table["blind"]["cumulated_rms_cm"] == ""
+    assert table["good"]["status"] == "ok"
+    assert "## Failures" in (out / "results.md").read_text(encoding="utf-8")
+    saved = json.loads((out / "study.json").read_text(encoding="utf-8"))
+    assert "SlamError" in saved["rows"][1]["run"]["traceback"]
+
+    # a rerun into the same folder reuses the recording and the finished run, and retries the failed row
+    again = run_study(path, out, jobs=1, quick=True)
+    assert again.recordings["thesis-a"].reused
+    good = {r.row.name: r for r in again.rows}["good"]
+    assert good.run.reused and good.figure("cumulated_rms_m") == by_name["good"].figure("cumulated_rms_m")
+    assert not {r.row.name: r for r in again.rows}["blind"].ok
+    # a different seed is a different recording
+    third = run_study(path, out, jobs=1, quick=True, seed=1, rows=["good"])
+    assert not third.recordings["thesis-a"].reused and not third.rows[0].run.reused
+
+
+def test_foreign_folder_and_unknown_row_are_refused(tmp_path, capsys):
+    foreign = tmp_path / "other"
+    foreign.mkdir()
+    (foreign / "notes.txt").write_text("mine\n", encoding="utf-8")
+    assert main(["study", "thesis-2d", "--out", str(foreign), "--quick"]) == 2
+    assert "holds no study.yaml" in capsys.readouterr().err
+    assert main(["study", "thesis-2d", "--out", str(tmp_path / "s"), "--rows", "a-dense,nope"]) == 2
+    assert "no row 'nope'" in capsys.readouterr().err
+    assert main(["study", "thesis-2d", "--out", str(tmp_path / "s"), "--jobs", "0"]) == 2
+    assert not (tmp_path / "s" / "recordings").exists()
+
+
+BOX_OBJ = "\n".join(
+    [f"v {x} {y} {z}" for x in (0, 4) for y in (0, 4) for z in (0, 3)]
+    + ["f 1 2 4", "f 1 4 3", "f 5 7 8", "f 5 8 6", "f 1 5 6", "f 1 6 2", "f 3 4 8", "f 3 8 7", "f 1 3 7", "f 1 7 5",
+       "f 2 6 8", "f 2 8 4"]
+) + "\n"
+
+
+def test_a_building_that_cannot_be_flown_fails_its_rows_only(tmp_path):
+    (tmp_path / "box.obj").write_text(BOX_OBJ, encoding="utf-8")
+    study = FAILING_STUDY.replace("name: tiny", "name: tiny2").replace(
+        "  - name: blind", "  - name: boxed\n    world: box.obj\n    label: a mesh without a mission\n"
+        "    layout: \"ring:8\"\n    max_range_m: 2.75\n    thesis: {outcome: failed, source: none}\n  - name: blind"
+    )
+    path = tmp_path / "tiny2.yaml"
+    path.write_text(study, encoding="utf-8")
+    result = run_study(path, tmp_path / "out", jobs=1, quick=True, rows=["boxed"])
+    assert [r.row.name for r in result.rows] == ["boxed"]
+    boxed = result.rows[0]
+    assert not boxed.ok and boxed.run.error.startswith("simulation of ") and "MissionError" in boxed.run.error
+    assert result.recordings[str(tmp_path / "box.obj")].error is not None
+    assert _csv(tmp_path / "out" / "results.csv")["boxed"]["status"] == "failed"
