@@ -8,6 +8,7 @@ problem in one line.
 
 from __future__ import annotations
 
+import copy
 from pathlib import Path
 from typing import Any, TypeVar
 
@@ -119,6 +120,17 @@ def model_to_yaml(model: BaseModel) -> str:
     return yaml.safe_dump(model.model_dump(mode="json"), sort_keys=False)
 
 
+def deep_merge(base: dict, over: dict) -> dict:
+    """A new dict: ``over``'s keys replace ``base``'s, nested mappings merged key by key."""
+    out = copy.deepcopy(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = deep_merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
 def atomic_write_text(path: Path, text: str) -> None:
     """Write a UTF-8 text file under a temporary name and rename it into place."""
     from tofslam.io.output import atomic_write_bytes
@@ -130,6 +142,7 @@ __all__ = [
     "StrictModel",
     "TofslamError",
     "atomic_write_text",
+    "deep_merge",
     "format_validation_error",
     "load_yaml_model",
     "model_to_yaml",

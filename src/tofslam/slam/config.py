@@ -13,13 +13,12 @@ The effective config is written into every run folder.
 
 from __future__ import annotations
 
-import copy
 from pathlib import Path
 from typing import Any, Literal
 
 from pydantic import Field, model_validator
 
-from tofslam.config import StrictModel, read_yaml, validate_model
+from tofslam.config import StrictModel, deep_merge, read_yaml, validate_model
 from tofslam.errors import ConfigError
 
 Family = Literal["dense", "multizone", "sparse"]
@@ -262,21 +261,11 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
 }
 
 
-def _deep_merge(base: dict, over: dict) -> dict:
-    out = copy.deepcopy(base)
-    for k, v in over.items():
-        if isinstance(v, dict) and isinstance(out.get(k), dict):
-            out[k] = _deep_merge(out[k], v)
-        else:
-            out[k] = copy.deepcopy(v)
-    return out
-
-
 def family_defaults(family: str) -> SlamConfig:
     """The default config of a sensor-mode family."""
     if family not in FAMILY_OVERRIDES:
         raise ConfigError(f"slam family '{family}': expected one of {sorted(FAMILY_OVERRIDES)}")
-    data = _deep_merge(SlamConfig().model_dump(mode="json"), FAMILY_OVERRIDES[family])
+    data = deep_merge(SlamConfig().model_dump(mode="json"), FAMILY_OVERRIDES[family])
     data["family"] = family
     return SlamConfig.model_validate(data)
 
@@ -300,7 +289,7 @@ def resolve_config(user: dict | None, family: str, source: str = "config", lines
     chosen = user.get("family", "auto")
     fam = family if chosen in (None, "auto") else chosen
     base = family_defaults(fam).model_dump(mode="json")
-    merged = _deep_merge(base, {k: v for k, v in user.items() if k != "family"})
+    merged = deep_merge(base, {k: v for k, v in user.items() if k != "family"})
     merged["family"] = fam
     return validate_model(SlamConfig, merged, source, lines)
 

@@ -26,7 +26,7 @@ from typing import Any, Literal
 
 from pydantic import Field, field_validator, model_validator
 
-from tofslam.config import StrictModel, read_yaml, validate_model
+from tofslam.config import StrictModel, deep_merge, read_yaml, validate_model
 from tofslam.errors import ConfigError, TofslamError
 
 ROW_NAME_PATTERN = r"^[A-Za-z0-9][A-Za-z0-9._-]*$"
@@ -329,21 +329,11 @@ def _raw_study(path: Path, seen: tuple[Path, ...] = ()) -> tuple[dict, dict[tupl
     merged = copy.deepcopy(base_data)
     for key, value in data.items():
         if key in MERGED_KEYS and isinstance(value, dict) and isinstance(merged.get(key), dict):
-            merged[key] = _deep_merge(merged[key], value)
+            merged[key] = deep_merge(merged[key], value)
         else:
             merged[key] = value
     # Line numbers refer to this file only: keys inherited from the base have none.
     return merged, {k: v for k, v in lines.items() if not (k and k[0] == "base")}
-
-
-def _deep_merge(base: dict, over: dict) -> dict:
-    out = copy.deepcopy(base)
-    for key, value in over.items():
-        if isinstance(value, dict) and isinstance(out.get(key), dict):
-            out[key] = _deep_merge(out[key], value)
-        else:
-            out[key] = copy.deepcopy(value)
-    return out
 
 
 def load_study(name_or_path: str | Path) -> tuple[StudySpec, Path]:
