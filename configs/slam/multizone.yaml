@@ -11,7 +11,7 @@ filter:
   voxel_size_m: 0.0
   max_free_rays_per_scan: 400
 imu:
-  gravity_time_constant_s: 2.0
+  gravity_time_constant_s: 20.0
   max_accel_deviation_ratio: 0.15
   use_accelerometer_velocity: true
   accel_noise_mps2: 1.0
@@ -19,9 +19,10 @@ imu:
   initial_velocity_sigma_mps: 0.3
   initial_accel_bias_sigma_mps2: 0.2
   max_gap_s: 0.1
-  rest_bias_window_s: 1.0
+  rest_bias_window_s: 0.0
   rest_max_rate_rad_s: 0.02
   rest_max_accel_std_mps2: 0.2
+  yaw_bias_time_constant_s: 30.0
 scan:
   min_readings: 60
   min_duration_s: 0.15

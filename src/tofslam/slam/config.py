@@ -51,7 +51,12 @@ class ImuConfig(StrictModel):
     """Attitude filter and motion prediction (Cartographer's ImuTracker + PoseExtrapolator)."""
 
     gravity_time_constant_s: float = Field(
-        2.0, gt=0.0, description="complementary filter: how slowly the accelerometer corrects roll/pitch"
+        20.0, gt=0.0,
+        description="attitude filter: how slowly the accelerometer corrects the gyro-propagated roll/pitch; a "
+                    "short constant absorbs real accelerations into the tilt (the velocity change over t comes out "
+                    "tau/t (1 - e^-t/tau) of the truth: 0.79 at 2 s over 1 s, 0.975 at 20 s), a long one leaves a "
+                    "roll/pitch gyro bias b a tilt error b tau (a slow horizontal bias the motion filter's bias "
+                    "state absorbs)",
     )
     max_accel_deviation_ratio: float = Field(
         0.15, gt=0.0, description="accelerometer not used for gravity when |f| differs from g by more than this share"
@@ -69,10 +74,17 @@ class ImuConfig(StrictModel):
     initial_accel_bias_sigma_mps2: float = Field(0.2, gt=0.0, description="motion filter: initial bias uncertainty")
     max_gap_s: float = Field(0.1, gt=0.0, description="IMU gaps longer than this are logged and mark the scans they touch")
     rest_bias_window_s: float = Field(
-        1.0, ge=0.0, description="gyro bias = mean rate over the first this-many seconds if the drone is at rest then (0 = off)"
+        0.0, ge=0.0,
+        description="gyro bias = mean rate over the first this-many seconds if the drone is at rest then (0 = off; "
+                    "off by default: the rest test cannot tell a hovering start from a grounded one, and the simulated "
+                    "flights start hovering, whose mean rate of ~0.002 rad/s would be subtracted as a false bias)",
     )
     rest_max_rate_rad_s: float = Field(0.02, gt=0.0, description="at rest: mean gyro rate on every axis below this")
     rest_max_accel_std_mps2: float = Field(0.2, gt=0.0, description="at rest: accelerometer std below this")
+    yaw_bias_time_constant_s: float = Field(
+        30.0, ge=0.0,
+        description="z-gyro bias estimated online from matched yaw vs integrated gyro, with this time constant (0 = off)",
+    )
 
 
 class ScanConfig(StrictModel):

@@ -4,7 +4,12 @@ Rotation comes from integrating the gyro; roll and pitch are pulled toward the g
 direction measured by the accelerometer with a complementary filter of time constant
 ``gravity_time_constant_s`` (Cartographer's ``ImuTracker``: the gravity estimate is an
 exponential moving average of the measured specific force, and the orientation is rotated so
-it maps that estimate to +z). Yaw is integrated gyro only; scan matching corrects it.
+it maps that estimate to +z). The accelerometer cannot tell tilt from horizontal acceleration,
+so the correction must be slow: the tilt error follows a/g low-passed with ``tau`` and the
+velocity change over t comes out ``tau/t (1 - exp(-t/tau))`` of the truth (0.79 at tau = 2 s
+over 1 s, the former default); the horizontal acceleration is the specific force rotated with
+this gyro-propagated attitude minus g. Yaw is integrated gyro only; scan matching and the
+online yaw-bias estimate of the local builder correct it.
 
 The filter runs once over the whole IMU stream in numba (a Python loop over ~10^4-10^5 samples
 with scipy rotations would cost a noticeable share of the real-time budget), and the results are

@@ -4,10 +4,11 @@ Position and velocity are carried by the horizontal Kalman filter of :mod:`tofsl
 (accelerometer between scans, matched positions with their covariance at each scan); yaw is
 propagated with the gyro and corrected by the matcher. The filter gives the prediction (the
 matcher's start and prior) and the velocity for motion compensation; the node itself keeps the
-matched position (``matcher.keep_matched_position``): on thesis-a the filter's prediction lags
-the motion (its velocity is ~13 % short: the accelerometer's horizontal force is partly absorbed
-by the gravity filter), and fusing it into the node on top of the matcher's prior pull shortened
-every step (the trajectory came out ~2.5 % too short, a steady drift).
+matched position (``matcher.keep_matched_position``): with the former 2 s gravity filter the
+prediction lagged the motion (velocity ~13 % short: the accelerometer's horizontal force was
+partly absorbed into the tilt), and fusing it into the node on top of the matcher's prior pull
+shortened every step. The z-gyro bias is estimated online from matched minus predicted yaw
+(:class:`tofslam.slam.motion.YawBiasEstimator`) and removed from the yaw prediction.
 
 Follows Cartographer's ``LocalTrajectoryBuilder2D`` (Hess et al. 2016, section IV), adapted to
 sparse time-of-flight arrays:
@@ -36,7 +37,7 @@ import numpy as np
 from tofslam.slam.config import SlamConfig
 from tofslam.slam.grid import ProbabilityGrid
 from tofslam.slam.imu import AttitudeTrack
-from tofslam.slam.motion import HorizontalKalman
+from tofslam.slam.motion import HorizontalKalman, YawBiasEstimator
 from tofslam.slam.matching import (
     analyse_degeneracy,
     free_space_samples,
@@ -313,6 +314,7 @@ class LocalTrajectoryBuilder:
         c = cfg.imu
         self.kf = HorizontalKalman(c.accel_noise_mps2, c.accel_bias_walk_mps2_per_sqrt_s, c.initial_velocity_sigma_mps,
                                    c.initial_accel_bias_sigma_mps2)
+        self.yaw_bias = YawBiasEstimator(c.yaw_bias_time_constant_s)
         self._last_ns: int | None = None
         self._last_inserted: tuple[int, np.ndarray] | None = None
         self._uncertain = True
@@ -328,7 +330,7 @@ class LocalTrajectoryBuilder:
         if self.cfg.imu.use_accelerometer_velocity and not tr.gap_overlaps(self._last_ns, stamp_ns):
             vi = tr.velocity_integral_at(np.array([self._last_ns, stamp_ns]))
             dv = rot2(self._pose[2] - psi[0]) @ (vi[1] - vi[0])
-        return dt, dv, float(psi[1] - psi[0])
+        return dt, dv, float(psi[1] - psi[0]) - self.yaw_bias.bias_rad_s * dt
 
     def predict(self, stamp_ns: int) -> tuple[np.ndarray, np.ndarray]:
         """Predicted pose (3,) and velocity (2,) at ``stamp_ns`` from the motion filter and the IMU."""
@@ -460,6 +462,8 @@ class LocalTrajectoryBuilder:
             pose = remap_along_degenerate(res.pose, pred, deg)
             pose[2] = wrap_angle(pose[2])
             score, ratio, degenerate, ddir = res.score, deg.ratio, deg.degenerate, deg.direction_xy
+            if self._last_ns is not None and score >= m.low_score and not used_corr:
+                self.yaw_bias.update(wrap_angle(pose[2] - pred[2]), (t_ref - self._last_ns) * 1e-9)
             if score < m.low_score:
                 flags.append("low_score")
             cells = g.cell_of(transform_xy(pose, scan.hits_xy.astype(np.float64)))

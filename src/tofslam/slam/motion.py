@@ -84,3 +84,32 @@ class HorizontalKalman:
         self.x = self.x + K @ (np.asarray(z_xy) - self.x[:2])
         self.P = (np.eye(6) - K @ H) @ self.P
         self.P = 0.5 * (self.P + self.P.T)
+
+
+class YawBiasEstimator:
+    """Online z-gyro bias from matched yaw vs gyro-integrated yaw (a first-order observer).
+
+    The rest calibration only removes the bias seen in the first second and misses the turn-on
+    bias when the drone is not still then, and any random walk later. Between two matched scans
+    the gyro predicts ``yaw_prev + dpsi - b dt``; the matched yaw differs from it by
+    ``-(b_true - b) dt`` plus match noise. Each match moves ``b`` by the share ``dt / tau`` of the
+    rate residual ``-innovation / dt``, i.e. ``b`` follows the true bias with time constant ``tau``
+    (exponential convergence for a constant bias) while averaging match noise over ``tau``.
+    Hand-written: one state and two lines.
+
+    Args:
+        time_constant_s: convergence time constant, s (0 disables the estimator).
+        max_step_s: steps longer than this (gaps, lost tracking) are skipped.
+    """
+
+    def __init__(self, time_constant_s: float, max_step_s: float = 2.0) -> None:
+        self.tau = float(time_constant_s)
+        self.max_step_s = float(max_step_s)
+        self.bias_rad_s = 0.0
+
+    def update(self, innovation_rad: float, dt_s: float) -> None:
+        """Feed one matched yaw minus predicted yaw (rad) over a step of ``dt_s`` seconds."""
+        if self.tau <= 0 or not (0.0 < dt_s <= self.max_step_s):
+            return
+        gain = min(1.0, dt_s / self.tau)
+        self.bias_rad_s += gain * (-float(innovation_rad) / dt_s)
