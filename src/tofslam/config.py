@@ -73,18 +73,23 @@ def parse_yaml_text(text: str, source: str) -> tuple[Any, dict[tuple, int]]:
     return data, lines
 
 
+def line_suffix(lines: dict[tuple, int] | None, loc: tuple) -> str:
+    """`` (line N)`` for the deepest known prefix of the key path ``loc``, or ``""``."""
+    if not lines:
+        return ""
+    probe = tuple(loc)
+    while probe and probe not in lines:
+        probe = probe[:-1]
+    line = lines.get(probe)
+    return f" (line {line})" if line is not None else ""
+
+
 def format_validation_error(exc: ValidationError, source: str, lines: dict[tuple, int] | None = None) -> str:
     """One line naming the first invalid key, its line (if known) and what was expected."""
     err = exc.errors()[0]
     loc = tuple(err["loc"])
     key = ".".join(str(p) for p in loc) or "(top level)"
-    line = None
-    if lines:
-        probe = loc
-        while probe and probe not in lines:
-            probe = probe[:-1]
-        line = lines.get(probe)
-    where = f" (line {line})" if line is not None else ""
+    where = line_suffix(lines, loc)
     msg = err["msg"]
     if err["type"] == "extra_forbidden":
         msg = "unknown key"

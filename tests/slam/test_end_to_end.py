@@ -14,40 +14,27 @@ from tofslam.slam.synthetic import synthetic_loop_flight, write_recording
 BOUND_M = 0.15  # RMS position error bound on the 20 s loop (the thesis's 8 x 3x3 row: 89.5 cm)
 
 
-def _rms_error(result, flight):
-    """RMS position error after the thesis's first-pose compensation (position and yaw)."""
-    from scipy.spatial.transform import Rotation
-
-    gt = flight.ground_truth.interpolate(result.trajectory.stamps_ns)
-    gyaw = Rotation.from_quat(gt.quats_wxyz[:, [1, 2, 3, 0]]).as_euler("ZYX")[:, 0]
-    est = result.output.poses_xy_yaw
-    d = est[0, 2] - gyaw[0]
-    R = np.array([[np.cos(d), -np.sin(d)], [np.sin(d), np.cos(d)]])
-    g = (gt.positions_xyz[:, :2] - gt.positions_xyz[0, :2]) @ R.T + est[0, :2]
-    return float(np.sqrt(np.mean(np.sum((est[:, :2] - g) ** 2, axis=1))))
-
-
 @pytest.fixture(scope="module")
 def flight():
     return synthetic_loop_flight(20.0)
 
 
-def test_run_slam_tracks_a_short_flight(flight):
+def test_run_slam_tracks_a_short_flight(flight, rms_error_m):
     result = run_slam(flight)
-    assert _rms_error(result, flight) < BOUND_M
+    assert rms_error_m(result, flight) < BOUND_M
     assert result.family == "multizone"
     assert len(result.output.nodes) > 50
     assert result.low_quality_share < 0.1
 
 
-def test_a_broken_matcher_exceeds_the_bound(flight, monkeypatch):
+def test_a_broken_matcher_exceeds_the_bound(flight, monkeypatch, rms_error_m):
     # A matcher that returns its prior: dead reckoning on a velocity that is never corrected.
     def broken(grid, origin, res, unknown, pts, initial, prior, *args):
         return MatchResult(np.asarray(prior, float), 0.9, np.eye(3), 0.0)
 
     monkeypatch.setattr(local_builder, "match_least_squares", broken)
     result = run_slam(flight)
-    assert _rms_error(result, flight) > BOUND_M
+    assert rms_error_m(result, flight) > BOUND_M
 
 
 def test_cli_writes_a_complete_run_folder(flight, tmp_path):

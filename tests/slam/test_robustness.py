@@ -11,19 +11,6 @@ from tofslam.slam.synthetic import synthetic_loop_flight
 
 
 
-def _rms_error(result, flight):
-    """RMS position error after first-pose compensation (position and yaw)."""
-    from scipy.spatial.transform import Rotation
-
-    gt = flight.ground_truth.interpolate(result.trajectory.stamps_ns)
-    gyaw = Rotation.from_quat(gt.quats_wxyz[:, [1, 2, 3, 0]]).as_euler("ZYX")[:, 0]
-    est = result.output.poses_xy_yaw
-    d = est[0, 2] - gyaw[0]
-    R = np.array([[np.cos(d), -np.sin(d)], [np.sin(d), np.cos(d)]])
-    g = (gt.positions_xyz[:, :2] - gt.positions_xyz[0, :2]) @ R.T + est[0, :2]
-    return float(np.sqrt(np.mean(np.sum((est[:, :2] - g) ** 2, axis=1))))
-
-
 @pytest.fixture(scope="module")
 def degraded():
     fl = synthetic_loop_flight(24.0)
@@ -70,6 +57,6 @@ def test_imu_gap_marks_low_quality_nodes(degraded):
         assert t0 + 12_000_000_000 <= n.stamp_ns <= t0 + 13_500_000_000
 
 
-def test_tracking_survives_the_degradations(degraded):
+def test_tracking_survives_the_degradations(degraded, rms_error_m):
     clean, _, result, _ = degraded
-    assert _rms_error(result, clean) < 0.3
+    assert rms_error_m(result, clean) < 0.3

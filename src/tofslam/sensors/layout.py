@@ -33,7 +33,7 @@ from typing import Any
 import numpy as np
 from pydantic import Field, ValidationError, model_validator
 
-from tofslam.config import StrictModel, format_validation_error, read_yaml
+from tofslam.config import StrictModel, format_validation_error, line_suffix, read_yaml
 from tofslam.errors import ConfigError, LayoutError, SensorError
 from tofslam.geometry import quat_wxyz_from_ypr_deg, rotmat_from_wxyz
 from tofslam.sensors.modes import OperatingMode, presets, resolve_mode
@@ -383,13 +383,7 @@ def _layout_error(exc: ValidationError, data: Any, source: str, lines: dict[tupl
         except (KeyError, IndexError, TypeError, AttributeError):
             pass
         key = ".".join(str(p) for p in loc[2:]) or "(entry)"
-        line = None
-        if lines:
-            probe = loc
-            while probe and probe not in lines:
-                probe = probe[:-1]
-            line = lines.get(probe)
-        where = f" (line {line})" if line is not None else ""
+        where = line_suffix(lines, loc)
         msg = {"extra_forbidden": "unknown key", "missing": "required key missing"}.get(err["type"], err["msg"])
         who = f"sensor '{name}' (sensors[{k}])" if name else f"sensors[{k}]"
         return f"{source}: {who}: key '{key}'{where}: {msg}"

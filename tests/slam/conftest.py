@@ -1,0 +1,23 @@
+"""Shared fixtures of the SLAM tests."""
+
+import numpy as np
+import pytest
+
+
+def _rms_error_m(result, flight) -> float:
+    """RMS position error after the thesis's first-pose compensation (position and yaw)."""
+    from scipy.spatial.transform import Rotation
+
+    gt = flight.ground_truth.interpolate(result.trajectory.stamps_ns)
+    gyaw = Rotation.from_quat(gt.quats_wxyz[:, [1, 2, 3, 0]]).as_euler("ZYX")[:, 0]
+    est = result.output.poses_xy_yaw
+    d = est[0, 2] - gyaw[0]
+    R = np.array([[np.cos(d), -np.sin(d)], [np.sin(d), np.cos(d)]])
+    g = (gt.positions_xyz[:, :2] - gt.positions_xyz[0, :2]) @ R.T + est[0, :2]
+    return float(np.sqrt(np.mean(np.sum((est[:, :2] - g) ** 2, axis=1))))
+
+
+@pytest.fixture
+def rms_error_m():
+    """The function (result, flight) -> RMS position error in metres."""
+    return _rms_error_m
