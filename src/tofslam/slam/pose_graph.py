@@ -207,11 +207,3 @@ class PoseGraph:
         for n in nodes:
             self.node_global[n.index] = _arr(result.atPose2(_X(n.index)))
         self.n_optimizations += 1
-
-    def closure_residuals(self) -> np.ndarray:
-        """(C,) translation residual (m) of each loop closure at the current estimate."""
-        out = []
-        for c in self.closures:
-            pred = compose(inverse(self.submap_global[c.submap]), self.node_global[c.node])
-            out.append(float(np.hypot(*(pred[:2] - c.relative_pose[:2]))))
-        return np.asarray(out)

@@ -9,7 +9,6 @@ is its exact angular velocity and specific force (optionally with a planted gyro
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -193,10 +192,6 @@ def synthetic_loop_flight(duration_s: float = 20.0, seed_offset_m: float = 0.0, 
     t, xyz, yaw = loop_path(duration_s, 100.0)
     xyz = xyz + np.array([seed_offset_m, 0.0, 0.0])
     return make_flight(world, t, xyz, yaw, **kwargs)
-
-
-def wrap(a: np.ndarray) -> np.ndarray:
-    return (np.asarray(a) + math.pi) % (2 * math.pi) - math.pi
 
 
 def write_recording(flight: SyntheticFlight, folder, include_imu: bool = True, include_ground_truth: bool = True):
