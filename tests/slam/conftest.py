@@ -21,3 +21,21 @@ def _rms_error_m(result, flight) -> float:
 def rms_error_m():
     """The function (result, flight) -> RMS position error in metres."""
     return _rms_error_m
+
+
+def _planar_scan_xy(world, pose, n: int, reach: float) -> np.ndarray:
+    """(M, 2) hits of n evenly spaced horizontal rays from pose (x, y, yaw) at z = 1 m, in the scan frame."""
+    ang = np.linspace(-np.pi, np.pi, n, endpoint=False) + pose[2]
+    o = np.tile([pose[0], pose[1], 1.0], (n, 1))
+    d = np.column_stack([np.cos(ang), np.sin(ang), np.zeros(n)])
+    r = world.cast(o, d)
+    ok = r < reach
+    hits = o[ok, :2] + d[ok, :2] * r[ok, None]
+    c, s = np.cos(-pose[2]), np.sin(-pose[2])
+    return (hits - pose[:2]) @ np.array([[c, -s], [s, c]]).T
+
+
+@pytest.fixture(scope="session")
+def planar_scan_xy():
+    """The function (world, pose, n, reach) -> scan-frame hits of a horizontal ray fan."""
+    return _planar_scan_xy

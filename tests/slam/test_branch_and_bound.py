@@ -11,34 +11,23 @@ from tofslam.slam.local_builder import transform_xy
 from tofslam.slam.synthetic import box_world
 
 
-def _scan(world, pose, n=90, reach=3.0):
-    ang = np.linspace(-np.pi, np.pi, n, endpoint=False) + pose[2]
-    o = np.tile([pose[0], pose[1], 1.0], (n, 1))
-    d = np.column_stack([np.cos(ang), np.sin(ang), np.zeros(n)])
-    r = world.cast(o, d)
-    ok = r < reach
-    hits = o[ok, :2] + d[ok, :2] * r[ok, None]
-    c, s = math.cos(-pose[2]), math.sin(-pose[2])
-    return (hits - pose[:2]) @ np.array([[c, -s], [s, c]]).T
-
-
 @pytest.fixture(scope="module")
-def submap():
+def submap(planar_scan_xy):
     w = box_world()
     g = ProbabilityGrid(0.05, np.array([0.013, -0.021]), 4.0, 0.65, 0.4, 0.1, 0.9, 0.5)
     for p in [np.array([0.0, 0.0, 0.0]), np.array([0.4, -0.3, 0.3]), np.array([-0.5, 0.4, -0.2])]:
-        hits = _scan(w, p, n=400, reach=4.0)
+        hits = planar_scan_xy(w, p, n=400, reach=4.0)
         g.insert(np.tile(p[:2], (len(hits), 1)), transform_xy(p, hits), np.ones(len(hits), bool), 0.6)
     return w, g
 
 
 @pytest.mark.parametrize("depth", [1, 3, 5])
 @pytest.mark.parametrize("seed", [0, 1, 2])
-def test_branch_and_bound_equals_brute_force(submap, depth, seed):
+def test_branch_and_bound_equals_brute_force(submap, depth, seed, planar_scan_xy):
     w, g = submap
     rng = np.random.default_rng(seed)
     true = np.array([rng.uniform(-0.5, 0.5), rng.uniform(-0.5, 0.5), rng.uniform(-0.3, 0.3)])
-    pts = _scan(w, true)
+    pts = planar_scan_xy(w, true, n=90, reach=3.0)
     prior = true + np.array([rng.uniform(-0.3, 0.3), rng.uniform(-0.3, 0.3), rng.uniform(-0.1, 0.1)])
     pyr = PrecomputedGrids(g.match, g.origin_xy, g.resolution_m, g.unknown_prob, depth)
     bnb = branch_and_bound_match(pyr, pts, prior, 0.4, math.radians(8), min_score=0.0)

@@ -11,15 +11,8 @@ from tofslam.slam.pose_graph import PoseGraph
 from tofslam.slam.synthetic import box_world
 
 
-def _scan(world, pose, n=120, reach=4.0):
-    ang = np.linspace(-np.pi, np.pi, n, endpoint=False) + pose[2]
-    o = np.tile([pose[0], pose[1], 1.0], (n, 1))
-    d = np.column_stack([np.cos(ang), np.sin(ang), np.zeros(n)])
-    r = world.cast(o, d)
-    ok = r < reach
-    hits = o[ok, :2] + d[ok, :2] * r[ok, None]
-    c, s = math.cos(-pose[2]), math.sin(-pose[2])
-    rel = (hits - pose[:2]) @ np.array([[c, -s], [s, c]]).T
+def _scan(rel):
+    """A Scan holding the scan-frame hits ``rel`` (no misses)."""
     z = np.zeros((len(rel), 2), np.float32)
     return Scan(0, 0, rel.astype(np.float32), z, np.zeros((0, 2), np.float32), np.zeros((0, 2), np.float32),
                 len(rel), 0, np.zeros(0, int), np.zeros((0, 2), np.float32), np.full(len(rel), -1), np.zeros(len(rel), np.int64))
@@ -30,7 +23,7 @@ def _node(i, pose_local, scan, submaps):
                 submaps[0], True, False)
 
 
-def test_loop_closure_pulls_drifted_end_back_to_the_start():
+def test_loop_closure_pulls_drifted_end_back_to_the_start(planar_scan_xy):
     world = box_world()
     cfg = family_defaults("multizone").model_copy(deep=True)
     cfg.loop_closure.sampling_ratio = 1.0
@@ -52,7 +45,7 @@ def test_loop_closure_pulls_drifted_end_back_to_the_start():
     graph = PoseGraph(cfg, np.random.default_rng(0))
     for i in range(n):
         k = min(i // 10, 3)
-        scan = _scan(world, truth[i])
+        scan = _scan(planar_scan_xy(world, truth[i], n=120, reach=4.0))
         node = _node(i, local[i], scan, [k])
         sm = submaps[k]
         hits = transform_xy(local[i], scan.hits_xy.astype(float))
