@@ -23,6 +23,17 @@ imu:
   rest_max_rate_rad_s: 0.02
   rest_max_accel_std_mps2: 0.2
   yaw_bias_time_constant_s: 30.0
+  estimator: ins
+  gyro_noise_density_rad_s_sqrt_hz: 0.0001
+  gyro_bias_walk_rad_s2_sqrt_hz: 2.0e-05
+  accel_noise_density_m_s2_sqrt_hz: 0.002
+  accel_bias_walk_m_s3_sqrt_hz: 0.0004
+  use_message_covariance: true
+  initial_tilt_sigma_deg: 1.0
+  initial_gyro_bias_sigma_rad_s: 0.005
+  gap_accel_sigma_mps2: 2.0
+  gap_rate_sigma_rad_s: 0.5
+  vertical_velocity_sigma_mps: 0.5
 scan:
   min_readings: 60
   min_duration_s: 0.15
@@ -54,6 +65,7 @@ matcher:
   max_unmapped_share: 0.5
   max_innovation_chi2: 13.8
   position_sigma_m: 0.03
+  yaw_sigma_deg: 0.5
   keep_matched_position: false
   free_space_weight: 0.0
   free_space_hit_margin_m: 0.2

@@ -27,7 +27,12 @@ def test_dense_flight_is_tracked(dense_flight):
     R = np.array([[np.cos(d), -np.sin(d)], [np.sin(d), np.cos(d)]])
     g = (gt.positions_xyz[:, :2] - gt.positions_xyz[0, :2]) @ R.T + est[0, :2]
     rms = float(np.sqrt(np.mean(np.sum((est[:, :2] - g) ** 2, axis=1))))
-    assert rms < 0.06
+    # Measured 7.5 cm with the inertial navigator (1.9 cm with the complementary estimator, which
+    # loses on the real flights: 9.6 vs 5.5 cm on thesis-a's dense row): this 6 s loop accelerates
+    # from t = 0 and its first matches against a one-scan submap sit 1.6 cm off, a velocity error
+    # the navigator carries. A broken dense path (no levelling, wrong z band, no matching) is off
+    # by metres.
+    assert rms < 0.10
     # Floor and ceiling rays never become hits: every hit of every scan is a wall point.
     n = r.output.nodes[len(r.output.nodes) // 2]
     assert len(n.scan.hits_xy) > 50

@@ -16,7 +16,8 @@ BOUND_M = 0.15  # RMS position error bound on the 20 s loop (the thesis's 8 x 3x
 
 @pytest.fixture(scope="module")
 def flight():
-    return synthetic_loop_flight(20.0)
+    # A MEMS IMU's turn-on biases (3 mg, 0.11 deg/s): dead reckoning alone drifts 0.5 m RMS in 20 s.
+    return synthetic_loop_flight(20.0, gyro_bias_z_rad_s=0.002, accel_bias_xy_mps2=(0.03, -0.03))
 
 
 def test_run_slam_tracks_a_short_flight(flight, rms_error_m):
@@ -28,7 +29,7 @@ def test_run_slam_tracks_a_short_flight(flight, rms_error_m):
 
 
 def test_a_broken_matcher_exceeds_the_bound(flight, monkeypatch, rms_error_m):
-    # A matcher that returns its prior: dead reckoning on a velocity that is never corrected.
+    # A matcher that returns its prior: dead reckoning on biases that are never corrected.
     def broken(grid, origin, res, unknown, pts, initial, prior, *args):
         return MatchResult(np.asarray(prior, float), 0.9, np.eye(3), 0.0)
 

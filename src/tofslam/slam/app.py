@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 import shutil
 import time
 import tracemalloc
@@ -26,6 +27,7 @@ from tofslam.geometry import Trajectory
 from tofslam.slam.config import SlamConfig, load_user_config, resolve_config
 from tofslam.slam.diagnostics import InputReport, analyse_imu, analyse_tof
 from tofslam.slam.imu import rest_gyro_bias, run_attitude_filter
+from tofslam.slam.ins import InertialNavigator, InsNoise
 from tofslam.slam.readings import RangeRays, dense_cloud_rays, estimate_reach, iter_cycles, tof_rays
 from tofslam.slam.slam2d import Slam2D, SlamOutput
 
@@ -153,8 +155,34 @@ class _Inputs:
         return ", ".join(sorted(self.rec.topics)) or "none"
 
 
+def _navigator(imu, cfg: SlamConfig, report: InputReport) -> InertialNavigator:
+    c = cfg.imu
+    gyro_n, accel_n = c.gyro_noise_density_rad_s_sqrt_hz, c.accel_noise_density_m_s2_sqrt_hz
+    if c.use_message_covariance and len(imu) > 1:
+        rate = (len(imu) - 1) / max((imu.stamps_ns[-1] - imu.stamps_ns[0]) * 1e-9, 1e-9)
+        # Message covariance = density^2 x rate (discrete white noise); zero means unknown.
+        for name, cov in (("gyro", imu.angular_velocity_covariance), ("accel", imu.linear_acceleration_covariance)):
+            if cov is not None and float(np.trace(cov)) > 0:
+                density = math.sqrt(float(np.trace(cov)) / 3.0 / rate)
+                if name == "gyro":
+                    gyro_n = density
+                else:
+                    accel_n = density
+                report.lines.append(f"{name} noise density {density:.3g} from the IMU messages' covariance")
+    noise = InsNoise(
+        gyro_noise=gyro_n, gyro_bias_walk=c.gyro_bias_walk_rad_s2_sqrt_hz, accel_noise=accel_n,
+        accel_bias_walk=c.accel_bias_walk_m_s3_sqrt_hz, initial_velocity_sigma=c.initial_velocity_sigma_mps,
+        initial_tilt_sigma=math.radians(c.initial_tilt_sigma_deg), initial_gyro_bias_sigma=c.initial_gyro_bias_sigma_rad_s,
+        initial_accel_bias_sigma=c.initial_accel_bias_sigma_mps2, gap_accel_sigma=c.gap_accel_sigma_mps2,
+        gap_rate_sigma=c.gap_rate_sigma_rad_s, vertical_velocity_sigma=c.vertical_velocity_sigma_mps,
+    )
+    return InertialNavigator(imu.stamps_ns, imu.angular_velocity_xyz, imu.linear_acceleration_xyz, noise, c.max_gap_s)
+
+
 def _attitude(imu, cfg: SlamConfig, report: InputReport):
     c = cfg.imu
+    if c.estimator == "ins":
+        return _navigator(imu, cfg, report)
     bias = rest_gyro_bias(imu.stamps_ns, imu.angular_velocity_xyz, imu.linear_acceleration_xyz, c.rest_bias_window_s,
                           c.rest_max_rate_rad_s, c.rest_max_accel_std_mps2)
     if bias is not None:

@@ -85,6 +85,29 @@ class ImuConfig(StrictModel):
         30.0, ge=0.0,
         description="z-gyro bias estimated online from matched yaw vs integrated gyro, with this time constant (0 = off)",
     )
+    estimator: Literal["ins", "complementary"] = Field(
+        "ins",
+        description="ins: error-state Kalman filter over the full IMU state, corrected by every matched scan "
+                    "(tofslam.slam.ins); complementary: gravity-corrected attitude filter + horizontal Kalman filter",
+    )
+    gyro_noise_density_rad_s_sqrt_hz: float = Field(
+        1.0e-4, gt=0.0, description="ins: gyro white noise (datasheet); the IMU message's covariance replaces it when given"
+    )
+    gyro_bias_walk_rad_s2_sqrt_hz: float = Field(2.0e-5, ge=0.0, description="ins: gyro bias random walk")
+    accel_noise_density_m_s2_sqrt_hz: float = Field(
+        2.0e-3, gt=0.0, description="ins: accelerometer white noise (datasheet); the message's covariance replaces it when given"
+    )
+    accel_bias_walk_m_s3_sqrt_hz: float = Field(4.0e-4, ge=0.0, description="ins: accelerometer bias random walk")
+    use_message_covariance: bool = Field(
+        True, description="ins: take the white-noise densities from the IMU messages' covariance when it is not zero"
+    )
+    initial_tilt_sigma_deg: float = Field(1.0, gt=0.0, description="ins: roll/pitch uncertainty after levelling")
+    initial_gyro_bias_sigma_rad_s: float = Field(0.005, gt=0.0, description="ins: initial gyro bias uncertainty")
+    gap_accel_sigma_mps2: float = Field(2.0, ge=0.0, description="ins: unknown acceleration assumed across an IMU gap")
+    gap_rate_sigma_rad_s: float = Field(0.5, ge=0.0, description="ins: unknown rotation rate assumed across an IMU gap")
+    vertical_velocity_sigma_mps: float = Field(
+        0.5, gt=0.0, description="ins: zero-vertical-velocity pseudo-measurement at each scan (the height is not measured)"
+    )
 
 
 class ScanConfig(StrictModel):
@@ -158,6 +181,9 @@ class MatcherConfig(StrictModel):
     )
     position_sigma_m: float = Field(
         0.03, gt=0.0, description="motion filter: std of a matched position along its best-constrained direction"
+    )
+    yaw_sigma_deg: float = Field(
+        0.5, gt=0.0, description="ins: floor of the matched yaw's standard deviation (a perfect fit is not exact)"
     )
     keep_matched_position: bool = Field(
         True,

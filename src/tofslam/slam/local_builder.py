@@ -1,5 +1,13 @@
 """Local trajectory builder: IMU propagation, scan assembly, scan-to-submap matching, submaps.
 
+Default (``imu.estimator: ins``): the error-state inertial navigator of :mod:`tofslam.slam.ins`
+carries the full state; every ray is levelled and motion-compensated with the navigator's pose
+at its own time; each matched scan is a measurement of (x, y, yaw) with the matcher's
+covariance, and the node takes the navigator's posterior. Measured on thesis-a (study
+thesis-2d): rows not lost 7 -> 16 of 17, e.g. 8 x 3x3 220 ms 2.75 m 98 cm (lost) -> 35 cm.
+
+The alternative ``complementary`` estimator, kept for comparison, is described below.
+
 Position and velocity are carried by the horizontal Kalman filter of :mod:`tofslam.slam.motion`
 (accelerometer between scans, matched positions with their covariance at each scan); yaw is
 propagated with the gyro and corrected by the matcher. The filter gives the prediction (the
@@ -37,6 +45,7 @@ import numpy as np
 from tofslam.slam.config import SlamConfig
 from tofslam.slam.grid import ProbabilityGrid
 from tofslam.slam.imu import AttitudeTrack
+from tofslam.slam.ins import InertialNavigator
 from tofslam.slam.motion import HorizontalKalman, YawBiasEstimator
 from tofslam.slam.matching import (
     analyse_degeneracy,
@@ -232,7 +241,7 @@ def surface_links(xy: np.ndarray, keys: np.ndarray, stamps_ns: np.ndarray, cycle
     return a[near], b[near]
 
 
-def assemble_scan(rays: RangeRays, track: AttitudeTrack, theta_ref: float, velocity_map: np.ndarray,
+def assemble_scan(rays: RangeRays, track: AttitudeTrack | InertialNavigator, theta_ref: float, velocity_map: np.ndarray,
                   cfg: SlamConfig, zones_per_side: int | None = None) -> Scan:
     """Level, filter and motion-compensate a batch of rays into one scan.
 
@@ -244,7 +253,15 @@ def assemble_scan(rays: RangeRays, track: AttitudeTrack, theta_ref: float, veloc
     """
     f = cfg.filter
     t_ref = int(rays.stamps_ns.max())
-    tilt = track.tilt_at(rays.stamps_ns)
+    if isinstance(track, InertialNavigator):
+        # The navigator's own track: attitude and position at every ray's time.
+        tilt, dyaw, shift = track.relative_motion(rays.stamps_ns, t_ref)
+    else:
+        tilt = track.tilt_at(rays.stamps_ns)
+        dt_s = (rays.stamps_ns - t_ref).astype(np.float64) * 1e-9
+        dyaw = track.yaw_at(rays.stamps_ns) - track.yaw_at(np.array([t_ref]))[0]
+        v_scan = rot2(-theta_ref) @ np.asarray(velocity_map, np.float64)
+        shift = dt_s[:, None] * v_scan[None, :]
     o_l = np.einsum("nij,nj->ni", tilt, rays.origins_base)
     e_l = np.einsum("nij,nj->ni", tilt, rays.ends_base)
     hit = rays.is_hit.copy()
@@ -262,11 +279,7 @@ def assemble_scan(rays: RangeRays, track: AttitudeTrack, theta_ref: float, veloc
     free_len = np.linalg.norm(e_free[:, :2] - o_l[:, :2], axis=1)
     keep_hit = hit & in_band
     keep_free = ~hit & (free_len > 0.2)
-    # Motion compensation to the reference time: IMU yaw + predicted velocity.
-    dt_s = (rays.stamps_ns - t_ref).astype(np.float64) * 1e-9
-    dyaw = track.yaw_at(rays.stamps_ns) - track.yaw_at(np.array([t_ref]))[0]
-    v_scan = rot2(-theta_ref) @ np.asarray(velocity_map, np.float64)
-    shift = dt_s[:, None] * v_scan[None, :]
+    # Motion compensation to the reference time.
     o_xy = _rotz_batch(o_l[:, :2], dyaw) + shift
     e_xy = _rotz_batch(np.where(keep_free[:, None], e_free, e_l)[:, :2], dyaw) + shift
     hits = e_xy[keep_hit]
@@ -301,9 +314,10 @@ def assemble_scan(rays: RangeRays, track: AttitudeTrack, theta_ref: float, veloc
 class LocalTrajectoryBuilder:
     """Scan-to-submap tracking in the local frame (see module docstring)."""
 
-    def __init__(self, cfg: SlamConfig, track: AttitudeTrack, zones_per_side: int | None = None) -> None:
+    def __init__(self, cfg: SlamConfig, track: AttitudeTrack | InertialNavigator, zones_per_side: int | None = None) -> None:
         self.cfg = cfg
         self.track = track
+        self.ins = track if isinstance(track, InertialNavigator) else None
         self.zones_per_side = zones_per_side
         self._last_zone_hit: dict[int, tuple[int, np.ndarray]] = {}
         self.submaps: list[Submap] = []
@@ -334,6 +348,8 @@ class LocalTrajectoryBuilder:
 
     def predict(self, stamp_ns: int) -> tuple[np.ndarray, np.ndarray]:
         """Predicted pose (3,) and velocity (2,) at ``stamp_ns`` from the motion filter and the IMU."""
+        if self.ins is not None:
+            return self.ins.predict_pose(stamp_ns), self.ins.velocity[:2]
         if self._last_ns is None:
             return np.array([0.0, 0.0, 0.0]), np.zeros(2)
         dt, dv, dpsi = self._imu_dv(stamp_ns)
@@ -416,6 +432,23 @@ class LocalTrajectoryBuilder:
             or abs(wrap_angle(pose[2] - p0[2])) >= math.radians(mf.max_angle_deg)
         )
 
+    def _fuse(self, t_ref: int, pose: np.ndarray, match_cov: np.ndarray, res, degenerate: bool, ddir: np.ndarray,
+              flags: list[str]) -> np.ndarray:
+        """Correct the navigator with the matched pose; return its posterior (x, y, yaw)."""
+        cfg = self.cfg
+        R = np.zeros((3, 3))
+        R[:2, :2] = match_cov
+        if degenerate:
+            R[:2, :2] += (cfg.pose_graph.degenerate_sigma_m**2) * np.outer(ddir, ddir)
+        R[2, 2] = res.yaw_variance(math.radians(cfg.matcher.yaw_sigma_deg))
+        r, S = self.ins.innovation(t_ref, pose, R)
+        d2 = float(r @ np.linalg.solve(S, r))
+        if d2 > cfg.matcher.max_innovation_chi2:
+            flags.append("inconsistent")
+        self.ins.update_pose(t_ref, pose, R)
+        x = self.ins.x
+        return np.array([x[4], x[5], wrap_angle(self.ins.yaw)])
+
     # -- one scan -----------------------------------------------------------------------------
     def add_rays(self, rays: RangeRays, extra_flags: list[str] | None = None) -> Node:
         """Assemble ``rays`` into a scan, match it, insert it; return the new node."""
@@ -462,7 +495,7 @@ class LocalTrajectoryBuilder:
             pose = remap_along_degenerate(res.pose, pred, deg)
             pose[2] = wrap_angle(pose[2])
             score, ratio, degenerate, ddir = res.score, deg.ratio, deg.degenerate, deg.direction_xy
-            if self._last_ns is not None and score >= m.low_score and not used_corr:
+            if self.ins is None and self._last_ns is not None and score >= m.low_score and not used_corr:
                 self.yaw_bias.update(wrap_angle(pose[2] - pred[2]), (t_ref - self._last_ns) * 1e-9)
             if score < m.low_score:
                 flags.append("low_score")
@@ -476,12 +509,15 @@ class LocalTrajectoryBuilder:
                 flags.append("unmapped")
         elif self.active:
             flags.append("few_hits")
+        if self.ins is not None:
+            if matched >= 0:
+                pose = self._fuse(t_ref, pose, match_cov, res, degenerate, ddir, flags)
         # Motion filter: propagate with the IMU, then take the matched position as a measurement
         # whose covariance follows the scan's information (loose along a degenerate direction).
-        if self._last_ns is not None:
+        elif self._last_ns is not None:
             dt, dv, _ = self._imu_dv(t_ref)
             self.kf.propagate(dt, dv)
-        if matched >= 0:
+        if self.ins is None and matched >= 0:
             R = match_cov
             if degenerate:
                 # Along the degenerate direction the remapped pose is the prediction: no information.
@@ -493,7 +529,7 @@ class LocalTrajectoryBuilder:
             self.kf.update_position(pose[:2], R)
             if not cfg.matcher.keep_matched_position:
                 pose[:2] = self.kf.position
-        else:
+        elif self.ins is None:
             self.kf.x[:2] = pose[:2]
         # A correlative search next time after a bad or missing match or an input gap; the
         # "unmapped"/"inconsistent" flags only report risk.

@@ -204,6 +204,18 @@ class MatchResult:
         return (evecs * var) @ evecs.T
 
 
+    def yaw_variance(self, min_sigma_rad: float, max_sigma_rad: float = math.pi) -> float:
+        """Variance of the matched yaw, translation marginalised (same residual scale as above)."""
+        H = np.asarray(self.information, float)
+        sigma2 = self.points_cost / max(self.n_points - 3, 1) if np.isfinite(self.points_cost) else 1.0
+        htt = H[:2, :2]
+        hrr = H[2, 2]
+        if abs(np.linalg.det(htt)) > 1e-18:
+            hrr = hrr - H[2, :2] @ np.linalg.solve(htt, H[:2, 2])
+        var = sigma2 / max(hrr, 1e-12)
+        return float(np.clip(var, min_sigma_rad**2, max_sigma_rad**2))
+
+
 def match_least_squares(
     grid_prob: np.ndarray,
     origin_xy: np.ndarray,

@@ -111,6 +111,7 @@ def make_flight(
     reach_m: float = 2.75,
     imu_rate_hz: float = 200.0,
     gyro_bias_z_rad_s: float = 0.0,
+    accel_bias_xy_mps2: tuple[float, float] = (0.0, 0.0),
     start_ns: int = 1_000_000_000,
 ) -> SyntheticFlight:
     """Emulate a ring of VL53L1X sensors and an IMU along a path (all analytic).
@@ -120,6 +121,7 @@ def make_flight(
         n_sensors: sensors evenly on the horizontal ring, 5 cm from the centre.
         zones_per_side: n for n x n thesis zones (axes at ((i + 0.5)/n - 0.5) * 27 degrees).
         cycle_s: read-out cycle of every sensor; zone k is measured at k/n^2 of the cycle.
+        gyro_bias_z_rad_s, accel_bias_xy_mps2: constant IMU biases (body frame) added to the exact readings.
     """
     from scipy.spatial.transform import Rotation
 
@@ -179,7 +181,8 @@ def make_flight(
     wz = np.interp(ti, t_s, np.gradient(yaw_u, t_s)) + gyro_bias_z_rad_s
     yi = np.interp(ti, t_s, yaw_u)
     ci, si = np.cos(yi), np.sin(yi)
-    acc = np.column_stack([ci * ax + si * ay, -si * ax + ci * ay, np.full_like(ti, 9.80665)])
+    acc = np.column_stack([ci * ax + si * ay + accel_bias_xy_mps2[0], -si * ax + ci * ay + accel_bias_xy_mps2[1],
+                           np.full_like(ti, 9.80665)])
     gyro = np.column_stack([np.zeros_like(ti), np.zeros_like(ti), wz])
     imu = ImuSamples(to_ns(ti), gyro, acc)
     gt = Trajectory(to_ns(t_s), positions_xyz, quat_wxyz_from_rotation(Rotation.from_euler("z", yaw_u[:, None])))

@@ -1,0 +1,451 @@
+"""Inertial navigation with an error-state Kalman filter, corrected by scan matches.
+
+The drone's full 3D state is propagated with every IMU sample -- attitude from the gyro,
+velocity and position from the specific force rotated into the world and gravity removed --
+and a 15-value error state (position, velocity, attitude, gyro bias, accelerometer bias;
+Sola, "Quaternion kinematics for the error-state Kalman filter", 2017, sections 5-7, attitude
+error in the global frame) carries the uncertainty. Each matched scan is a measurement of the
+horizontal position and the yaw. Roll and pitch need no separate gravity filter: a tilt error
+makes a horizontal acceleration error ``g * dtheta`` that the position measurements expose, so
+the filter corrects tilt, velocity and the biases together (the classic aided-INS coupling);
+unlike a complementary filter it does not mistake sustained horizontal accelerations for
+tilt. The height is not measured by a horizontal range array; a loose pseudo-measurement of
+zero vertical velocity keeps the vertical channel bounded.
+
+This replaces the loosely coupled pair "complementary attitude filter + horizontal Kalman
+filter": with an IMU the quality of a flight controller's the predicted motion over a scan
+(0.1-0.5 s) is good to millimetres, and weighting it properly against the matcher keeps the
+sparse scans from dragging the pose along a young submap's errors.
+
+Hand-written (numba for the per-sample loop): the filter is ~150 lines, and the libraries
+that ship one (robot_localization, OpenVINS) are ROS/C++ only. gtsam's preintegration would
+need a factor graph per scan for the same result at a far higher cost per step.
+
+Time handling: the filter is causal. :meth:`InertialNavigator.advance_to` propagates to a time
+(splitting the IMU's piecewise-linear signal at sample times and storing the predicted state at
+every sample, so rays can be levelled and motion-compensated at their own time); a measurement
+at a time before the propagated one (the dense path levels a cloud before the previous scan is
+matched) rolls back to the state saved at the last update and propagates again.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numba as nb
+import numpy as np
+
+GRAVITY_MPS2 = 9.80665
+
+
+@dataclass(frozen=True)
+class InsNoise:
+    """Continuous-time IMU noise model (datasheet units) and initial uncertainties.
+
+    Attributes:
+        gyro_noise: gyro white noise density, rad/s/sqrt(Hz).
+        gyro_bias_walk: gyro bias random walk, rad/s^2/sqrt(Hz).
+        accel_noise: accelerometer white noise density, m/s^2/sqrt(Hz).
+        accel_bias_walk: accelerometer bias random walk, m/s^3/sqrt(Hz).
+        initial_velocity_sigma: m/s; initial_tilt_sigma: rad; initial_gyro_bias_sigma: rad/s;
+        initial_accel_bias_sigma: m/s^2.
+        gap_accel_sigma: m/s^2 and gap_rate_sigma: rad/s, unknown motion assumed across an IMU gap.
+        vertical_velocity_sigma: m/s, the zero-vertical-velocity pseudo-measurement.
+    """
+
+    gyro_noise: float
+    gyro_bias_walk: float
+    accel_noise: float
+    accel_bias_walk: float
+    initial_velocity_sigma: float
+    initial_tilt_sigma: float
+    initial_gyro_bias_sigma: float
+    initial_accel_bias_sigma: float
+    gap_accel_sigma: float
+    gap_rate_sigma: float
+    vertical_velocity_sigma: float
+
+
+@nb.njit(cache=True, inline="always")
+def _qmul(a, b):
+    return np.array([
+        a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
+        a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
+        a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
+        a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0],
+    ])
+
+
+@nb.njit(cache=True, inline="always")
+def _qexp(v):
+    ang = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
+    if ang < 1e-12:
+        return np.array([1.0, 0.5 * v[0], 0.5 * v[1], 0.5 * v[2]])
+    s = math.sin(0.5 * ang) / ang
+    return np.array([math.cos(0.5 * ang), v[0] * s, v[1] * s, v[2] * s])
+
+
+@nb.njit(cache=True, inline="always")
+def _qmat(q):
+    w, x, y, z = q[0], q[1], q[2], q[3]
+    return np.array([
+        [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+        [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+        [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+    ])
+
+
+@nb.njit(cache=True)
+def _step(x, P, w, f, dt, q_noise, gap, g):
+    """One propagation step of ``dt`` with body rate ``w`` and specific force ``f`` (in place).
+
+    x: (16,) nominal state q(4) p(3) v(3) bg(3) ba(3); P: (15, 15) error covariance.
+    q_noise: (6,) gyro, gyro-bias, accel, accel-bias densities (squared), gap accel, gap rate sigmas.
+    """
+    q = x[0:4]
+    bg = x[10:13]
+    ba = x[13:16]
+    Rm = _qmat(q)
+    fc = f - ba
+    a = Rm @ fc
+    a[2] -= g
+    for k in range(3):
+        x[4 + k] += x[7 + k] * dt + 0.5 * a[k] * dt * dt
+        x[7 + k] += a[k] * dt
+    qn = _qmul(q, _qexp((w - bg) * dt))
+    qn /= math.sqrt(qn[0] ** 2 + qn[1] ** 2 + qn[2] ** 2 + qn[3] ** 2)
+    x[0:4] = qn
+    # Error-state transition F = I + A dt (global attitude error).
+    F = np.eye(15)
+    for k in range(3):
+        F[k, 3 + k] = dt
+    rf = Rm @ fc
+    # -[R f]x dt
+    F[3, 7] = rf[2] * dt
+    F[3, 8] = -rf[1] * dt
+    F[4, 6] = -rf[2] * dt
+    F[4, 8] = rf[0] * dt
+    F[5, 6] = rf[1] * dt
+    F[5, 7] = -rf[0] * dt
+    for i in range(3):
+        for j in range(3):
+            F[3 + i, 12 + j] = -Rm[i, j] * dt
+            F[6 + i, 9 + j] = -Rm[i, j] * dt
+    Pn = F @ P @ F.T
+    qv = q_noise[2] * dt
+    qt = q_noise[0] * dt
+    if gap:
+        qv += (q_noise[4] * dt) ** 2
+        qt += (q_noise[5] * dt) ** 2
+    for k in range(3):
+        Pn[3 + k, 3 + k] += qv
+        Pn[6 + k, 6 + k] += qt
+        Pn[9 + k, 9 + k] += q_noise[1] * dt
+        Pn[12 + k, 12 + k] += q_noise[3] * dt
+    P[:, :] = 0.5 * (Pn + Pn.T)
+
+
+@nb.njit(cache=True)
+def _propagate(x, P, t_cur, t_to, k_next, t_s, gyro, accel, q_noise, max_gap_s, g, hist_x):
+    """Propagate from ``t_cur`` to ``t_to`` (s); store the state at every sample passed.
+
+    ``k_next`` is the first sample with time > t_cur. Between samples the IMU signal is linear.
+    Returns the new ``k_next``.
+    """
+    n = t_s.shape[0]
+    t = t_cur
+    while t < t_to - 1e-12:
+        if k_next >= n:
+            t_end = t_to  # beyond the last sample: hold the last one
+            w = gyro[n - 1]
+            f = accel[n - 1]
+            gap = True
+        else:
+            t_end = min(t_to, t_s[k_next])
+            t0 = t_s[k_next - 1] if k_next > 0 else t_s[0]
+            span = t_s[k_next] - t0
+            mid = 0.5 * (t + t_end)
+            u = (mid - t0) / span if span > 0 else 1.0
+            w = (1.0 - u) * gyro[max(k_next - 1, 0)] + u * gyro[k_next]
+            f = (1.0 - u) * accel[max(k_next - 1, 0)] + u * accel[k_next]
+            gap = span > max_gap_s
+        dt = t_end - t
+        if dt > 0:
+            _step(x, P, w, f, dt, q_noise, gap, g)
+        t = t_end
+        if k_next < n and t >= t_s[k_next] - 1e-12:
+            hist_x[k_next, :] = x
+            k_next += 1
+    return k_next
+
+
+def _level_quaternion(accel: np.ndarray) -> np.ndarray:
+    """Roll/pitch (yaw 0) quaternion wxyz that maps the mean specific force of ``accel`` to +z."""
+    f0 = accel.mean(axis=0)
+    nf = float(np.linalg.norm(f0))
+    if nf < 1e-6:
+        return np.array([1.0, 0.0, 0.0, 0.0])
+    f0 = f0 / nf
+    axis = np.array([f0[1], -f0[0], 0.0])
+    s = float(np.linalg.norm(axis))
+    if s < 1e-9:
+        return np.array([1.0, 0.0, 0.0, 0.0]) if f0[2] > 0 else np.array([0.0, 1.0, 0.0, 0.0])
+    ang = math.atan2(s, f0[2])
+    h = 0.5 * ang
+    return np.concatenate([[math.cos(h)], axis / s * math.sin(h)])
+
+
+def _rot(q: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) rotation matrices of (N, 4) wxyz quaternions."""
+    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    R = np.empty((len(q), 3, 3))
+    R[:, 0, 0] = 1 - 2 * (y * y + z * z)
+    R[:, 0, 1] = 2 * (x * y - w * z)
+    R[:, 0, 2] = 2 * (x * z + w * y)
+    R[:, 1, 0] = 2 * (x * y + w * z)
+    R[:, 1, 1] = 1 - 2 * (x * x + z * z)
+    R[:, 1, 2] = 2 * (y * z - w * x)
+    R[:, 2, 0] = 2 * (x * z - w * y)
+    R[:, 2, 1] = 2 * (y * z + w * x)
+    R[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    return R
+
+
+def _yaw_of(R: np.ndarray) -> np.ndarray:
+    return np.arctan2(R[..., 1, 0], R[..., 0, 0])
+
+
+class InertialNavigator:
+    """Error-state Kalman filter over one IMU stream (see module docstring).
+
+    Args:
+        stamps_ns: (M,) int64 increasing IMU stamps.
+        gyro: (M, 3) rad/s; accel: (M, 3) m/s^2 specific force, body frame.
+        noise: the noise model.
+        max_gap_s: consecutive samples farther apart are a gap (logged, inflated noise).
+        level_window_s: the initial roll/pitch come from the mean specific force over this window.
+    """
+
+    def __init__(self, stamps_ns: np.ndarray, gyro: np.ndarray, accel: np.ndarray, noise: InsNoise,
+                 max_gap_s: float, level_window_s: float = 0.05) -> None:
+        self.stamps_ns = np.asarray(stamps_ns, np.int64)
+        if len(self.stamps_ns) < 2:
+            raise ValueError("the IMU stream needs at least two samples")
+        self._t0 = int(self.stamps_ns[0])
+        self.t_s = (self.stamps_ns - self._t0).astype(np.float64) * 1e-9
+        self.gyro = np.ascontiguousarray(gyro, np.float64)
+        self.accel = np.ascontiguousarray(accel, np.float64)
+        self.noise = noise
+        self.max_gap_s = float(max_gap_s)
+        self._qn = np.array([noise.gyro_noise**2, noise.gyro_bias_walk**2, noise.accel_noise**2,
+                             noise.accel_bias_walk**2, noise.gap_accel_sigma, noise.gap_rate_sigma])
+        n0 = max(2, int(np.searchsorted(self.t_s, level_window_s)))
+        x = np.zeros(16)
+        x[0:4] = _level_quaternion(self.accel[:n0])
+        self.x = x
+        P = np.zeros((15, 15))
+        P[0:3, 0:3] = np.eye(3) * 1e-8
+        P[3:6, 3:6] = np.eye(3) * noise.initial_velocity_sigma**2
+        P[6, 6] = P[7, 7] = noise.initial_tilt_sigma**2
+        P[8, 8] = 1e-8  # the map frame is the initial heading
+        P[9:12, 9:12] = np.eye(3) * noise.initial_gyro_bias_sigma**2
+        P[12:15, 12:15] = np.eye(3) * noise.initial_accel_bias_sigma**2
+        self.P = P
+        self.t = 0.0
+        self.k_next = 1
+        self.hist = np.zeros((len(self.t_s), 16))
+        self.hist[0] = x
+        self._checkpoint = (self.t, self.k_next, self.x.copy(), self.P.copy())
+        dt = np.diff(self.t_s)
+        gap_idx = np.flatnonzero(dt > self.max_gap_s)
+        self.gaps = [(int(self.stamps_ns[i]), int(self.stamps_ns[i + 1])) for i in gap_idx]
+
+    # -- time ---------------------------------------------------------------------------------
+    def _sec(self, stamp_ns: int) -> float:
+        return (int(stamp_ns) - self._t0) * 1e-9
+
+    def advance_to(self, stamp_ns: int) -> None:
+        """Propagate the state to ``stamp_ns`` (no-op if already there or beyond)."""
+        t_to = self._sec(stamp_ns)
+        if t_to <= self.t:
+            return
+        self.k_next = _propagate(self.x, self.P, self.t, t_to, self.k_next, self.t_s, self.gyro, self.accel,
+                                 self._qn, self.max_gap_s, GRAVITY_MPS2, self.hist)
+        self.t = t_to
+
+    def _rewind_to(self, stamp_ns: int) -> None:
+        t_to = self._sec(stamp_ns)
+        if t_to >= self.t:
+            self.advance_to(stamp_ns)
+            return
+        t, k, x, P = self._checkpoint
+        if t_to < t:
+            raise ValueError("a measurement older than the last one cannot be applied")
+        self.t, self.k_next, self.x, self.P = t, k, x.copy(), P.copy()
+        self.advance_to(stamp_ns)
+
+    # -- state --------------------------------------------------------------------------------
+    @property
+    def rotation(self) -> np.ndarray:
+        return _rot(self.x[None, 0:4])[0]
+
+    @property
+    def yaw(self) -> float:
+        return float(_yaw_of(self.rotation))
+
+    @property
+    def position(self) -> np.ndarray:
+        return self.x[4:7].copy()
+
+    @property
+    def velocity(self) -> np.ndarray:
+        return self.x[7:10].copy()
+
+    @property
+    def gyro_bias(self) -> np.ndarray:
+        return self.x[10:13].copy()
+
+    @property
+    def accel_bias(self) -> np.ndarray:
+        return self.x[13:16].copy()
+
+    def pose_covariance(self) -> np.ndarray:
+        """(3, 3) covariance of (x, y, yaw) of the current state."""
+        idx = [0, 1, 8]
+        return self.P[np.ix_(idx, idx)].copy()
+
+    def _states_at(self, stamps_ns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(N, 3, 3) rotations and (N, 3) positions at past stamps (linear blend between samples).
+
+        Stamps past the last stored sample use the current state's time as the upper bracket.
+        """
+        t = (np.asarray(stamps_ns, np.int64) - self._t0).astype(np.float64) * 1e-9
+        last = self.k_next - 1
+        ref_t = np.append(self.t_s[: last + 1], self.t)
+        ref_x = np.vstack([self.hist[: last + 1], self.x[None, :]])
+        idx = np.clip(np.searchsorted(ref_t, t), 1, len(ref_t) - 1)
+        t0, t1 = ref_t[idx - 1], ref_t[idx]
+        w = np.clip((t - t0) / np.maximum(t1 - t0, 1e-12), 0.0, 1.0)[:, None]
+        x0, x1 = ref_x[idx - 1], ref_x[idx]
+        q = x0[:, 0:4] * (1.0 - w) + x1[:, 0:4] * w * np.sign(np.sum(x0[:, 0:4] * x1[:, 0:4], axis=1))[:, None]
+        q /= np.linalg.norm(q, axis=1, keepdims=True)
+        p = x0[:, 4:7] * (1.0 - w) + x1[:, 4:7] * w
+        return _rot(q), p
+
+    def tilt_at(self, stamps_ns: np.ndarray) -> np.ndarray:
+        """(N, 3, 3) roll/pitch rotations (R = Rz(yaw) @ tilt) at ``stamps_ns`` (propagates if needed)."""
+        stamps_ns = np.asarray(stamps_ns, np.int64)
+        if len(stamps_ns):
+            self.advance_to(int(stamps_ns.max()))
+        R, _ = self._states_at(stamps_ns)
+        yaw = _yaw_of(R)
+        c, s = np.cos(yaw), np.sin(yaw)
+        Rz_T = np.zeros_like(R)
+        Rz_T[:, 0, 0] = c
+        Rz_T[:, 0, 1] = s
+        Rz_T[:, 1, 0] = -s
+        Rz_T[:, 1, 1] = c
+        Rz_T[:, 2, 2] = 1.0
+        return Rz_T @ R
+
+    def relative_motion(self, stamps_ns: np.ndarray, ref_ns: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Tilt (N, 3, 3), yaw change (N,) and horizontal shift (N, 2) of each stamp relative to ``ref_ns``.
+
+        The shift is the position at the stamp minus the position at ``ref_ns``, in the heading frame at
+        ``ref_ns``: a ray levelled with ``tilt`` at its own time lands in the reference frame at
+        ``Rz(dyaw) xy + shift``.
+        """
+        stamps_ns = np.asarray(stamps_ns, np.int64)
+        self.advance_to(max(int(stamps_ns.max()) if len(stamps_ns) else ref_ns, int(ref_ns)))
+        R, p = self._states_at(np.append(stamps_ns, ref_ns))
+        yaw = _yaw_of(R)
+        dyaw = yaw[:-1] - yaw[-1]
+        c, s = math.cos(yaw[-1]), math.sin(yaw[-1])
+        d = p[:-1, :2] - p[-1, :2]
+        shift = np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]])
+        cy, sy = np.cos(yaw[:-1]), np.sin(yaw[:-1])
+        Rz_T = np.zeros_like(R[:-1])
+        Rz_T[:, 0, 0] = cy
+        Rz_T[:, 0, 1] = sy
+        Rz_T[:, 1, 0] = -sy
+        Rz_T[:, 1, 1] = cy
+        Rz_T[:, 2, 2] = 1.0
+        return Rz_T @ R[:-1], dyaw, shift
+
+    def gap_overlaps(self, t0_ns: int, t1_ns: int) -> bool:
+        return any(a < t1_ns and b > t0_ns for a, b in self.gaps)
+
+    # -- measurement --------------------------------------------------------------------------
+    def predict_pose(self, stamp_ns: int) -> np.ndarray:
+        """(x, y, yaw) at ``stamp_ns`` (propagating if needed; for a past stamp, from the stored track)."""
+        self.advance_to(stamp_ns)
+        R, p = self._states_at(np.array([stamp_ns], np.int64))
+        return np.array([p[0, 0], p[0, 1], float(_yaw_of(R[0]))])
+
+    def innovation(self, stamp_ns: int, z: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(residual (3,), innovation covariance (3, 3)) of a pose measurement, without applying it."""
+        self._rewind_to(stamp_ns)
+        H = self._pose_jacobian()
+        r = self._residual(z)
+        return r, H @ self.P @ H.T + R
+
+    def _residual(self, z: np.ndarray) -> np.ndarray:
+        r = np.asarray(z, np.float64) - np.array([self.x[4], self.x[5], self.yaw])
+        r[2] = (r[2] + math.pi) % (2 * math.pi) - math.pi
+        return r
+
+    def _pose_jacobian(self) -> np.ndarray:
+        H = np.zeros((3, 15))
+        H[0, 0] = H[1, 1] = 1.0
+        # d yaw / d(global attitude error), by central differences (exactly 1 on z when level).
+        R0 = self.rotation
+        eps = 1e-6
+        for k in range(3):
+            v = np.zeros(3)
+            v[k] = eps
+            Rp = _rot(_qexp(v)[None, :])[0] @ R0
+            Rm = _rot(_qexp(-v)[None, :])[0] @ R0
+            H[2, 6 + k] = (_yaw_of(Rp) - _yaw_of(Rm)) / (2 * eps)
+        return H
+
+    def update_pose(self, stamp_ns: int, z: np.ndarray, R: np.ndarray) -> None:
+        """Kalman update with a measured (x, y, yaw) ``z`` of covariance ``R`` (3, 3) at ``stamp_ns``.
+
+        A zero-vertical-velocity pseudo-measurement rides along (the height channel is otherwise blind).
+        """
+        self._rewind_to(stamp_ns)
+        H3 = self._pose_jacobian()
+        H = np.zeros((4, 15))
+        H[:3] = H3
+        H[3, 5] = 1.0
+        r = np.append(self._residual(z), -self.x[9])
+        Rf = np.zeros((4, 4))
+        Rf[:3, :3] = R
+        Rf[3, 3] = self.noise.vertical_velocity_sigma**2
+        S = H @ self.P @ H.T + Rf
+        K = np.linalg.solve(S, H @ self.P).T
+        dx = K @ r
+        self.x[4:7] += dx[0:3]
+        self.x[7:10] += dx[3:6]
+        q = _qmul(_qexp(dx[6:9]), self.x[0:4])
+        self.x[0:4] = q / np.linalg.norm(q)
+        self.x[10:13] += dx[9:12]
+        self.x[13:16] += dx[12:15]
+        IKH = np.eye(15) - K @ H
+        P = IKH @ self.P @ IKH.T + K @ Rf @ K.T
+        self.P = 0.5 * (P + P.T)
+        self._checkpoint = (self.t, self.k_next, self.x.copy(), self.P.copy())
+
+    def reset_pose(self, stamp_ns: int, z: np.ndarray, sigma_xy_m: float, sigma_yaw_rad: float) -> None:
+        """Put the pose at ``z`` (after a relocalization): position and yaw replaced, their covariance reset."""
+        self._rewind_to(stamp_ns)
+        self.x[4:6] = z[:2]
+        dyaw = ((z[2] - self.yaw) + math.pi) % (2 * math.pi) - math.pi
+        q = _qmul(_qexp(np.array([0.0, 0.0, dyaw])), self.x[0:4])
+        self.x[0:4] = q / np.linalg.norm(q)
+        for i, s in ((0, sigma_xy_m), (1, sigma_xy_m), (8, sigma_yaw_rad)):
+            self.P[i, :] = 0.0
+            self.P[:, i] = 0.0
+            self.P[i, i] = s * s
+        self._checkpoint = (self.t, self.k_next, self.x.copy(), self.P.copy())

@@ -1,0 +1,106 @@
+"""The error-state inertial navigator: closed-form propagation and what the updates recover."""
+
+import math
+
+import numpy as np
+import pytest
+
+from tofslam.slam.ins import InertialNavigator, InsNoise
+
+G = 9.80665
+NOISE = InsNoise(gyro_noise=1e-4, gyro_bias_walk=2e-5, accel_noise=2e-3, accel_bias_walk=4e-4,
+                 initial_velocity_sigma=0.3, initial_tilt_sigma=math.radians(1.0), initial_gyro_bias_sigma=0.005,
+                 initial_accel_bias_sigma=0.2, gap_accel_sigma=2.0, gap_rate_sigma=0.5, vertical_velocity_sigma=0.5)
+T0 = 1_000_000_000
+
+
+def _stream(duration_s, rate_hz=200.0):
+    t = np.arange(0.0, duration_s, 1.0 / rate_hz)
+    gyro = np.zeros((len(t), 3))
+    acc = np.zeros((len(t), 3))
+    acc[:, 2] = G
+    return t, gyro, acc
+
+
+def _ns(t_s):
+    return (T0 + np.round(np.asarray(t_s) * 1e9)).astype(np.int64)
+
+
+def test_constant_acceleration_and_turn_rate_integrate_in_closed_form():
+    t, gyro, acc = _stream(3.0)
+    on = t >= 0.5  # level at rest first (the initial attitude comes from the first samples)
+    acc[on, 0] = 0.8
+    nav = InertialNavigator(_ns(t), gyro, acc, NOISE, max_gap_s=0.1)
+    nav.advance_to(T0 + 2_500_000_000)
+    # x = a (t - 0.5)^2 / 2 at t = 2.5 s; the linear ramp between the two samples around 0.5 s
+    # adds a / 2 * h * (2.0) with h = 5 ms of half-ramp: tolerance 5 mm.
+    assert nav.position[0] == pytest.approx(0.5 * 0.8 * 2.0**2, abs=5e-3)
+    assert nav.velocity[0] == pytest.approx(0.8 * 2.0, abs=5e-3)
+    assert abs(nav.position[1]) < 1e-9 and abs(nav.position[2]) < 1e-6
+    t, gyro, acc = _stream(3.0)
+    gyro[:, 2] = 0.4
+    nav = InertialNavigator(_ns(t), gyro, acc, NOISE, max_gap_s=0.1)
+    nav.advance_to(T0 + 2_000_000_000)
+    assert nav.yaw == pytest.approx(0.8, abs=1e-9)
+    assert np.allclose(nav.position, 0.0, atol=1e-9)
+
+
+def test_position_updates_hold_an_accelerometer_bias_that_would_drift_metres():
+    t, gyro, acc = _stream(20.0)
+    acc[:, 0] += 0.05  # a bias appearing after the level start would drift 0.5 * 0.05 * 20^2 = 10 m
+    acc[:100, 0] -= 0.05
+    free = InertialNavigator(_ns(t), gyro, acc, NOISE, max_gap_s=0.1)
+    free.advance_to(T0 + 19_800_000_000)
+    assert free.position[0] > 5.0
+    nav = InertialNavigator(_ns(t), gyro, acc, NOISE, max_gap_s=0.1)
+    rng = np.random.default_rng(3)
+    errs = []
+    for k in range(1, 100):
+        stamp = T0 + k * 200_000_000
+        nav.update_pose(stamp, rng.normal(0.0, [0.03, 0.03, 0.01]), np.diag([0.03**2, 0.03**2, 0.01**2]))
+        errs.append(np.hypot(*nav.position[:2]))
+    assert max(errs[50:]) < 0.05
+    # Bias and tilt cannot be told apart while the body does not turn; what the filter must get
+    # right is their sum: the world acceleration it infers from the biased reading is ~0.
+    a_world = nav.rotation @ (acc[-1] - nav.accel_bias) - np.array([0.0, 0.0, G])
+    assert abs(a_world[0]) < 0.01
+    assert abs(nav.velocity[0]) < 0.02
+
+
+def test_yaw_updates_recover_a_gyro_bias():
+    t, gyro, acc = _stream(40.0)
+    gyro[:, 2] = 0.002  # rad/s bias, the true yaw stays 0
+    nav = InertialNavigator(_ns(t), gyro, acc, NOISE, max_gap_s=0.1)
+    for k in range(1, 200):
+        nav.update_pose(T0 + k * 200_000_000, np.zeros(3), np.diag([0.03**2, 0.03**2, math.radians(0.5) ** 2]))
+    assert nav.gyro_bias[2] == pytest.approx(0.002, rel=0.1)
+    assert abs(nav.yaw) < math.radians(0.2)
+
+
+def test_an_update_before_the_propagated_time_rolls_back():
+    t, gyro, acc = _stream(3.0)
+    acc[200:, 1] = 0.5
+    a = InertialNavigator(_ns(t), gyro, acc, NOISE, max_gap_s=0.1)
+    b = InertialNavigator(_ns(t), gyro, acc, NOISE, max_gap_s=0.1)
+    z, R = np.array([0.02, -0.01, 0.003]), np.diag([1e-4, 1e-4, 1e-5])
+    a.update_pose(T0 + 1_500_000_000, z, R)
+    b.advance_to(T0 + 2_000_000_000)  # e.g. a dense cloud levelled before the previous scan is matched
+    b.update_pose(T0 + 1_500_000_000, z, R)
+    assert np.allclose(a.x, b.x) and np.allclose(a.P, b.P)
+    a.advance_to(T0 + 2_500_000_000)
+    b.advance_to(T0 + 2_500_000_000)
+    assert np.allclose(a.x, b.x)
+    with pytest.raises(ValueError):
+        b.update_pose(T0 + 1_000_000_000, z, R)
+
+
+def test_imu_gap_inflates_the_velocity_uncertainty():
+    t, gyro, acc = _stream(3.0)
+    keep = (t < 1.0) | (t > 1.5)
+    nav = InertialNavigator(_ns(t[keep]), gyro[keep], acc[keep], NOISE, max_gap_s=0.1)
+    ref = InertialNavigator(_ns(t), gyro, acc, NOISE, max_gap_s=0.1)
+    nav.advance_to(T0 + 2_000_000_000)
+    ref.advance_to(T0 + 2_000_000_000)
+    assert nav.gaps and nav.gap_overlaps(T0 + 1_200_000_000, T0 + 1_300_000_000)
+    # 2 m/s^2 of unknown acceleration over 0.5 s: at least 1 m/s more velocity sigma (added in quadrature).
+    assert nav.P[3, 3] - ref.P[3, 3] > 0.9 * (2.0 * 0.5) ** 2
