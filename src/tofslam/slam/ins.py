@@ -322,12 +322,15 @@ class InertialNavigator:
         """
         t = (np.asarray(stamps_ns, np.int64) - self._t0).astype(np.float64) * 1e-9
         last = self.k_next - 1
-        ref_t = np.append(self.t_s[: last + 1], self.t)
-        ref_x = np.vstack([self.hist[: last + 1], self.x[None, :]])
-        idx = np.clip(np.searchsorted(ref_t, t), 1, len(ref_t) - 1)
-        t0, t1 = ref_t[idx - 1], ref_t[idx]
+        ts = self.t_s[: last + 1]  # a view: no copy of the history per call
+        idx = np.clip(np.searchsorted(ts, t), 1, last + 1)
+        tail = idx > last  # between the last stored sample and the current state
+        nxt = np.minimum(idx, last)
+        t0, x0 = ts[idx - 1], self.hist[idx - 1]
+        t1 = np.where(tail, self.t, ts[nxt])
+        x1 = self.hist[nxt]
+        x1[tail] = self.x
         w = np.clip((t - t0) / np.maximum(t1 - t0, 1e-12), 0.0, 1.0)[:, None]
-        x0, x1 = ref_x[idx - 1], ref_x[idx]
         q = x0[:, 0:4] * (1.0 - w) + x1[:, 0:4] * w * np.sign(np.sum(x0[:, 0:4] * x1[:, 0:4], axis=1))[:, None]
         q /= np.linalg.norm(q, axis=1, keepdims=True)
         p = x0[:, 4:7] * (1.0 - w) + x1[:, 4:7] * w
