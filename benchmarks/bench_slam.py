@@ -24,7 +24,7 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("recording", nargs="?", type=Path, help="recording folder or bag (default: synthetic flight)")
     ap.add_argument("--config", type=Path, default=None, help="SLAM YAML with keys to change")
     ap.add_argument("--duration", type=float, default=144.0, help="synthetic flight duration, s")
-    ap.add_argument("--repeat", type=int, default=2, help="runs (the first one also compiles numba kernels if not cached)")
+    ap.add_argument("--repeat", type=int, default=2, help="timed runs (the first one also compiles numba kernels if not cached); one more traced run measures memory")
     args = ap.parse_args(argv)
 
     from tofslam.slam import run_slam
@@ -39,16 +39,15 @@ def main(argv: list[str] | None = None) -> int:
         source = args.recording
         name = str(args.recording)
     runs = []
-    for i in range(args.repeat):
+    # Timed runs untraced (tracemalloc slows every allocation: 2x on the dense path), then one
+    # traced run for the memory peak.
+    for _ in range(args.repeat):
         t = time.perf_counter()
-        if i == args.repeat - 1:
-            result, peak_mb = peak_memory_of(lambda: run_slam(source, config=args.config, evaluate_ground_truth=False))
-        else:
-            result, peak_mb = run_slam(source, config=args.config, evaluate_ground_truth=False), float("nan")
-        wall = time.perf_counter() - t
-        runs.append((result, wall, peak_mb))
-    result, wall, peak_mb = runs[-1]
-    best = min(r.processing_s for r, _, _ in runs)
+        result = run_slam(source, config=args.config, evaluate_ground_truth=False)
+        runs.append((result, time.perf_counter() - t))
+    _, peak_mb = peak_memory_of(lambda: run_slam(source, config=args.config, evaluate_ground_truth=False))
+    result, wall = runs[-1]
+    best = min(r.processing_s for r, _ in runs)
     rss_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     print(f"recording         {name}")
     print(f"family            {result.family}")
@@ -56,7 +55,7 @@ def main(argv: list[str] | None = None) -> int:
           f"{result.output.n_submaps} submaps, {result.output.n_loop_closures} loop closures")
     print(f"SLAM processing   {best:.2f} s (best of {len(runs)}) -> {result.flight_duration_s / best:.1f}x real time")
     print(f"bag reading       {result.read_s:.2f} s; wall time of the last run {wall:.2f} s")
-    print(f"peak memory       {peak_mb:.0f} MB traced (last run), {rss_mb:.0f} MB peak RSS of the process")
+    print(f"peak memory       {peak_mb:.0f} MB traced (separate run), {rss_mb:.0f} MB peak RSS of the process")
     return 0
 
 

@@ -5,7 +5,7 @@ seed: 0
 filter:
   min_range_m: 0.05
   max_hit_range_m: null
-  free_space_reach_m: null
+  free_space_reach_m: 1.0
   min_z_m: -0.3
   max_z_m: 0.3
   voxel_size_m: 0.0

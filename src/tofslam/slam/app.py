@@ -211,8 +211,9 @@ def _run_sparse(inp: _Inputs, config, report: InputReport, progress: Progress | 
     analyse_tof(tof, t0, t_end, report)
     reach = estimate_reach(tof.ranges_m, tof.status == 0, cfg.filter.free_space_reach_m, cfg.filter.max_hit_range_m)
     report.lines.append(
-        f"reach {reach.reach_m:.3f} m; valid readings at or beyond {reach.max_hit_range_m:.3f} m are free space "
-        f"({reach.clamped_share * 100:.1f} % of valid readings sit at the reach)"
+        f"no-target readings add free space to {reach.reach_m:.3f} m; valid readings at or beyond "
+        f"{reach.max_hit_range_m:.3f} m count as no target ({reach.clamped_share * 100:.1f} % of valid readings sit at "
+        f"the largest range)"
     )
     rays, missing = tof_rays(tof, tf, reach, cfg.filter.min_range_m)
     if missing:

@@ -33,7 +33,12 @@ class RangeFilterConfig(StrictModel):
         description="readings at or beyond this add free space only; null = the sensors' reach found in the recording",
     )
     free_space_reach_m: float | None = Field(
-        None, gt=0.0, description="length of the free-space ray of a no-target reading; null = the reach found in the recording"
+        1.0, gt=0.0,
+        description="length of the free-space ray of a no-target reading; null = the reach found in the recording. A "
+                    "VL53L1X zone without a valid target only says no return was strong enough: a dark or oblique wall "
+                    "well inside the reach fails too, and free space cast to the reach erases it. Measured on thesis-a "
+                    "(studies thesis-2d and thesis-2d-physical, 33 sparse rows): 1.0 m tracked 8 of 16 physical-model "
+                    "rows against 0 at the reach (2 at 1.5 m, 6 at 0.5 m) and kept the thesis-model rows as they were",
     )
     min_z_m: float = Field(-0.3, description="points lower than this relative to the drone (gravity-aligned) are floor hits, dropped")
     max_z_m: float = Field(0.3, description="points higher than this relative to the drone are ceiling hits, dropped")
@@ -278,7 +283,9 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         # The thesis's dense settings (section 4.2.1.1): z band -0.10..0.50 m, min range 0.4 m;
         # a voxel filter; 5 cm cells (after the z band only a few hundred rays per sweep remain,
         # so the multizone hit/miss updates measured better than Cartographer's 0.55/0.49).
-        "filter": {"min_range_m": 0.3, "min_z_m": -0.1, "max_z_m": 0.5, "voxel_size_m": 0.1, "max_free_rays_per_scan": 150},
+        # A LIDAR ray without a return is free to the LIDAR's reach.
+        "filter": {"min_range_m": 0.3, "min_z_m": -0.1, "max_z_m": 0.5, "voxel_size_m": 0.1, "max_free_rays_per_scan": 150,
+                   "free_space_reach_m": None},
         "scan": {"min_readings": 100, "min_duration_s": 0.03, "max_duration_s": 0.1, "min_hits": 20},
         "surfaces": {"enabled": False},
         "grid": {"resolution_m": 0.05},
