@@ -33,6 +33,7 @@ imu:
   initial_gyro_bias_sigma_rad_s: 0.005
   gap_accel_sigma_mps2: 2.0
   gap_rate_sigma_rad_s: 0.5
+  max_speed_mps: 4.0
   vertical_velocity_sigma_mps: 0.5
 scan:
   min_readings: 100

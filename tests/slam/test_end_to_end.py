@@ -74,3 +74,31 @@ def test_no_valid_reading_is_a_clear_error(flight):
     tof = replace(flight.tof, status=np.full(len(flight.tof), 2, np.uint8))
     with pytest.raises(SlamError, match="no valid range readings"):
         run_slam(replace(flight, tof=tof))
+
+
+def test_a_runaway_navigator_is_restarted_and_flagged(flight, monkeypatch):
+    # Every update pushes the navigator's velocity up by 0.3 m/s and the matcher confirms every
+    # prediction (a filter running away with the map it builds): past
+    # imu.max_speed_mps it is restarted at zero and the node is flagged, so the speed stays bounded.
+    import tofslam.slam.ins as ins
+
+    real = ins.InertialNavigator.update_pose
+
+    def runaway(self, stamp_ns, z, R):
+        real(self, stamp_ns, z, R)
+        self.x[7] += 0.3
+
+    def broken(grid, origin, res, unknown, pts, initial, prior, *args):
+        return MatchResult(np.asarray(prior, float), 0.9, np.eye(3), 0.0)
+
+    monkeypatch.setattr(ins.InertialNavigator, "update_pose", runaway)
+    monkeypatch.setattr(local_builder, "match_least_squares", broken)  # nothing pulls it back
+    result = run_slam(flight, config={"imu": {"max_speed_mps": 3.0}, "loop_closure": {"enabled": False}})
+    nodes = result.output.nodes
+    flagged = [n for n in nodes if "diverged" in n.flags]
+    assert len(flagged) >= 2
+    p = result.output.poses_xy_yaw
+    t = np.array([n.stamp_ns for n in nodes]) * 1e-9
+    speed = np.hypot(*np.diff(p[:, :2], axis=0).T) / np.diff(t)
+    assert speed.max() < 3.0 + 0.5  # restarted before it got far past the limit
+    assert result.low_quality_share >= len(flagged) / len(nodes)

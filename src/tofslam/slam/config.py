@@ -110,6 +110,11 @@ class ImuConfig(StrictModel):
     initial_gyro_bias_sigma_rad_s: float = Field(0.005, gt=0.0, description="ins: initial gyro bias uncertainty")
     gap_accel_sigma_mps2: float = Field(2.0, ge=0.0, description="ins: unknown acceleration assumed across an IMU gap")
     gap_rate_sigma_rad_s: float = Field(0.5, ge=0.0, description="ins: unknown rotation rate assumed across an IMU gap")
+    max_speed_mps: float = Field(
+        4.0, gt=0.0,
+        description="ins: a horizontal speed above this (beyond the planner's 3 m/s limit) means the filter has "
+                    "diverged: its velocity is restarted at zero and the node flagged 'diverged'",
+    )
     vertical_velocity_sigma_mps: float = Field(
         0.5, gt=0.0, description="ins: zero-vertical-velocity pseudo-measurement at each scan (the height is not measured)"
     )
@@ -143,7 +148,14 @@ class SurfaceConfig(StrictModel):
 class GridConfig(StrictModel):
     """Probability grid of a submap (Cartographer's probability_grid_range_data_inserter)."""
 
-    resolution_m: float = Field(0.1, gt=0.0)
+    resolution_m: float = Field(
+        0.05, gt=0.0,
+        description="cell size. On 10 cm cells (the former multizone default) the matcher lagged the true motion "
+                    "by ~1 cm per scan even against a map built from true poses (cell quantization at the frontier of "
+                    "new walls), and maps came out 2-3 % small. Measured (thesis-2d, 8 x 3x3 220 ms 2.75 m): 10 cm "
+                    "28 cm, 5 cm 10.3 cm, 3 cm 5.6 cm; but 3 cm fails the synthetic box-world loop (38 cm against "
+                    "3.1 cm on 5 cm): too few hits per cell to shape the walls. 5 cm holds on both",
+    )
     hit_probability: float = Field(0.62, gt=0.5, lt=1.0)
     miss_probability: float = Field(0.4, gt=0.0, lt=0.5)
     min_probability: float = Field(0.1, gt=0.0, lt=0.5)
@@ -297,6 +309,9 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         # A dozen readings per cycle: the multizone grid settings measured best (a coarser grid,
         # the thesis's remedy in 4.2.1.4, measured worse here); the minimum hit counts are lower.
         "scan": {"min_hits": 5},
+        # One or four zones per sensor cannot fill a fine grid: 1x1 diverged on 3 and 5 cm cells
+        # (2x2 measured 15.7 cm on 5 cm, 22.8 cm on 10 cm; 1x1 58 cm on 10 cm).
+        "grid": {"resolution_m": 0.1},
         "loop_closure": {"min_hits": 12},
         # 13x2x2 measured the same or worse with the multizone prior settings (55.8 vs 55.3 cm at
         # translation_weight 1.5; 88 cm at 0.75): a dozen readings per cycle need the firmer pull

@@ -440,6 +440,16 @@ class InertialNavigator:
         self.P = 0.5 * (P + P.T)
         self._checkpoint = (self.t, self.k_next, self.x.copy(), self.P.copy())
 
+    def reset_velocity(self, stamp_ns: int, sigma_mps: float) -> None:
+        """Set the velocity to zero with ``sigma_mps`` uncertainty (after a divergence)."""
+        self._rewind_to(stamp_ns)
+        self.x[7:10] = 0.0
+        for i in (3, 4, 5):
+            self.P[i, :] = 0.0
+            self.P[:, i] = 0.0
+            self.P[i, i] = sigma_mps**2
+        self._checkpoint = (self.t, self.k_next, self.x.copy(), self.P.copy())
+
     def reset_pose(self, stamp_ns: int, z: np.ndarray, sigma_xy_m: float, sigma_yaw_rad: float) -> None:
         """Put the pose at ``z`` (after a relocalization): position and yaw replaced, their covariance reset."""
         self._rewind_to(stamp_ns)
