@@ -310,11 +310,6 @@ class InertialNavigator:
     def accel_bias(self) -> np.ndarray:
         return self.x[13:16].copy()
 
-    def pose_covariance(self) -> np.ndarray:
-        """(3, 3) covariance of (x, y, yaw) of the current state."""
-        idx = [0, 1, 8]
-        return self.P[np.ix_(idx, idx)].copy()
-
     def _states_at(self, stamps_ns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(N, 3, 3) rotations and (N, 3) positions at past stamps (linear blend between samples).
 
@@ -448,17 +443,4 @@ class InertialNavigator:
             self.P[i, :] = 0.0
             self.P[:, i] = 0.0
             self.P[i, i] = sigma_mps**2
-        self._checkpoint = (self.t, self.k_next, self.x.copy(), self.P.copy())
-
-    def reset_pose(self, stamp_ns: int, z: np.ndarray, sigma_xy_m: float, sigma_yaw_rad: float) -> None:
-        """Put the pose at ``z`` (after a relocalization): position and yaw replaced, their covariance reset."""
-        self._rewind_to(stamp_ns)
-        self.x[4:6] = z[:2]
-        dyaw = ((z[2] - self.yaw) + math.pi) % (2 * math.pi) - math.pi
-        q = _qmul(_qexp(np.array([0.0, 0.0, dyaw])), self.x[0:4])
-        self.x[0:4] = q / np.linalg.norm(q)
-        for i, s in ((0, sigma_xy_m), (1, sigma_xy_m), (8, sigma_yaw_rad)):
-            self.P[i, :] = 0.0
-            self.P[:, i] = 0.0
-            self.P[i, i] = s * s
         self._checkpoint = (self.t, self.k_next, self.x.copy(), self.P.copy())
