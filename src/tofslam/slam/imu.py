@@ -104,6 +104,22 @@ def _run_filter(t_s, gyro, accel, tau_s, max_dev, g):
     return quats, acc_h
 
 
+def rotation_matrices(q: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) rotation matrices of (N, 4) wxyz unit quaternions."""
+    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
+    R = np.empty((len(q), 3, 3))
+    R[:, 0, 0] = 1 - 2 * (y * y + z * z)
+    R[:, 0, 1] = 2 * (x * y - w * z)
+    R[:, 0, 2] = 2 * (x * z + w * y)
+    R[:, 1, 0] = 2 * (x * y + w * z)
+    R[:, 1, 1] = 1 - 2 * (x * x + z * z)
+    R[:, 1, 2] = 2 * (y * z - w * x)
+    R[:, 2, 0] = 2 * (x * z - w * y)
+    R[:, 2, 1] = 2 * (y * z + w * x)
+    R[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    return R
+
+
 @dataclass(frozen=True)
 class AttitudeTrack:
     """The attitude filter's output over the IMU stream.
@@ -199,17 +215,7 @@ def run_attitude_filter(
         np.ascontiguousarray(linear_acceleration_xyz, np.float64), float(gravity_time_constant_s),
         float(max_accel_deviation_ratio), GRAVITY_MPS2,
     )
-    w, x, y, z = quats.T
-    R = np.empty((len(quats), 3, 3))
-    R[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    R[:, 0, 1] = 2 * (x * y - w * z)
-    R[:, 0, 2] = 2 * (x * z + w * y)
-    R[:, 1, 0] = 2 * (x * y + w * z)
-    R[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    R[:, 1, 2] = 2 * (y * z - w * x)
-    R[:, 2, 0] = 2 * (x * z - w * y)
-    R[:, 2, 1] = 2 * (y * z + w * x)
-    R[:, 2, 2] = 1 - 2 * (x * x + y * y)
+    R = rotation_matrices(quats)
     yaw = np.unwrap(np.arctan2(R[:, 1, 0], R[:, 0, 0]))
     c, s = np.cos(yaw), np.sin(yaw)
     Rz_T = np.zeros_like(R)

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-GRAVITY_MPS2 = 9.80665
+from tofslam.slam.imu import GRAVITY_MPS2, _qexp, _qmul, rotation_matrices
 
 
 @dataclass(frozen=True)
@@ -65,25 +65,6 @@ class InsNoise:
     gap_accel_sigma: float
     gap_rate_sigma: float
     vertical_velocity_sigma: float
-
-
-@nb.njit(cache=True, inline="always")
-def _qmul(a, b):
-    return np.array([
-        a[0] * b[0] - a[1] * b[1] - a[2] * b[2] - a[3] * b[3],
-        a[0] * b[1] + a[1] * b[0] + a[2] * b[3] - a[3] * b[2],
-        a[0] * b[2] - a[1] * b[3] + a[2] * b[0] + a[3] * b[1],
-        a[0] * b[3] + a[1] * b[2] - a[2] * b[1] + a[3] * b[0],
-    ])
-
-
-@nb.njit(cache=True, inline="always")
-def _qexp(v):
-    ang = math.sqrt(v[0] * v[0] + v[1] * v[1] + v[2] * v[2])
-    if ang < 1e-12:
-        return np.array([1.0, 0.5 * v[0], 0.5 * v[1], 0.5 * v[2]])
-    s = math.sin(0.5 * ang) / ang
-    return np.array([math.cos(0.5 * ang), v[0] * s, v[1] * s, v[2] * s])
 
 
 @nb.njit(cache=True, inline="always")
@@ -196,22 +177,6 @@ def _level_quaternion(accel: np.ndarray) -> np.ndarray:
     return np.concatenate([[math.cos(h)], axis / s * math.sin(h)])
 
 
-def _rot(q: np.ndarray) -> np.ndarray:
-    """(N, 3, 3) rotation matrices of (N, 4) wxyz quaternions."""
-    w, x, y, z = q[:, 0], q[:, 1], q[:, 2], q[:, 3]
-    R = np.empty((len(q), 3, 3))
-    R[:, 0, 0] = 1 - 2 * (y * y + z * z)
-    R[:, 0, 1] = 2 * (x * y - w * z)
-    R[:, 0, 2] = 2 * (x * z + w * y)
-    R[:, 1, 0] = 2 * (x * y + w * z)
-    R[:, 1, 1] = 1 - 2 * (x * x + z * z)
-    R[:, 1, 2] = 2 * (y * z - w * x)
-    R[:, 2, 0] = 2 * (x * z - w * y)
-    R[:, 2, 1] = 2 * (y * z + w * x)
-    R[:, 2, 2] = 1 - 2 * (x * x + y * y)
-    return R
-
-
 def _yaw_of(R: np.ndarray) -> np.ndarray:
     return np.arctan2(R[..., 1, 0], R[..., 0, 0])
 
@@ -288,7 +253,7 @@ class InertialNavigator:
     # -- state --------------------------------------------------------------------------------
     @property
     def rotation(self) -> np.ndarray:
-        return _rot(self.x[None, 0:4])[0]
+        return rotation_matrices(self.x[None, 0:4])[0]
 
     @property
     def yaw(self) -> float:
@@ -329,7 +294,7 @@ class InertialNavigator:
         q = x0[:, 0:4] * (1.0 - w) + x1[:, 0:4] * w * np.sign(np.sum(x0[:, 0:4] * x1[:, 0:4], axis=1))[:, None]
         q /= np.linalg.norm(q, axis=1, keepdims=True)
         p = x0[:, 4:7] * (1.0 - w) + x1[:, 4:7] * w
-        return _rot(q), p
+        return rotation_matrices(q), p
 
     def tilt_at(self, stamps_ns: np.ndarray) -> np.ndarray:
         """(N, 3, 3) roll/pitch rotations (R = Rz(yaw) @ tilt) at ``stamps_ns`` (propagates if needed)."""
@@ -402,8 +367,8 @@ class InertialNavigator:
         for k in range(3):
             v = np.zeros(3)
             v[k] = eps
-            Rp = _rot(_qexp(v)[None, :])[0] @ R0
-            Rm = _rot(_qexp(-v)[None, :])[0] @ R0
+            Rp = rotation_matrices(_qexp(v)[None, :])[0] @ R0
+            Rm = rotation_matrices(_qexp(-v)[None, :])[0] @ R0
             H[2, 6 + k] = (_yaw_of(Rp) - _yaw_of(Rm)) / (2 * eps)
         return H
 
