@@ -120,6 +120,18 @@ def rotation_matrices(q: np.ndarray) -> np.ndarray:
     return R
 
 
+def remove_heading(R: np.ndarray, yaw: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) tilt = Rz(yaw)^T @ R: the roll/pitch part of body rotations R with heading ``yaw``."""
+    c, s = np.cos(yaw), np.sin(yaw)
+    Rz_T = np.zeros_like(R)
+    Rz_T[:, 0, 0] = c
+    Rz_T[:, 0, 1] = s
+    Rz_T[:, 1, 0] = -s
+    Rz_T[:, 1, 1] = c
+    Rz_T[:, 2, 2] = 1.0
+    return Rz_T @ R
+
+
 @dataclass(frozen=True)
 class AttitudeTrack:
     """The attitude filter's output over the IMU stream.
@@ -217,14 +229,7 @@ def run_attitude_filter(
     )
     R = rotation_matrices(quats)
     yaw = np.unwrap(np.arctan2(R[:, 1, 0], R[:, 0, 0]))
-    c, s = np.cos(yaw), np.sin(yaw)
-    Rz_T = np.zeros_like(R)
-    Rz_T[:, 0, 0] = c
-    Rz_T[:, 0, 1] = s
-    Rz_T[:, 1, 0] = -s
-    Rz_T[:, 1, 1] = c
-    Rz_T[:, 2, 2] = 1.0
-    tilt = Rz_T @ R
+    tilt = remove_heading(R, yaw)
     dt = np.diff(t_s)
     vel = np.zeros((len(t_s), 2))
     if len(t_s) > 1:

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from tofslam.slam.imu import GRAVITY_MPS2, _qexp, _qmul, rotation_matrices
+from tofslam.slam.imu import GRAVITY_MPS2, _qexp, _qmul, remove_heading, rotation_matrices
 
 
 @dataclass(frozen=True)
@@ -302,15 +302,7 @@ class InertialNavigator:
         if len(stamps_ns):
             self.advance_to(int(stamps_ns.max()))
         R, _ = self._states_at(stamps_ns)
-        yaw = _yaw_of(R)
-        c, s = np.cos(yaw), np.sin(yaw)
-        Rz_T = np.zeros_like(R)
-        Rz_T[:, 0, 0] = c
-        Rz_T[:, 0, 1] = s
-        Rz_T[:, 1, 0] = -s
-        Rz_T[:, 1, 1] = c
-        Rz_T[:, 2, 2] = 1.0
-        return Rz_T @ R
+        return remove_heading(R, _yaw_of(R))
 
     def relative_motion(self, stamps_ns: np.ndarray, ref_ns: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Tilt (N, 3, 3), yaw change (N,) and horizontal shift (N, 2) of each stamp relative to ``ref_ns``.
@@ -327,14 +319,7 @@ class InertialNavigator:
         c, s = math.cos(yaw[-1]), math.sin(yaw[-1])
         d = p[:-1, :2] - p[-1, :2]
         shift = np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]])
-        cy, sy = np.cos(yaw[:-1]), np.sin(yaw[:-1])
-        Rz_T = np.zeros_like(R[:-1])
-        Rz_T[:, 0, 0] = cy
-        Rz_T[:, 0, 1] = sy
-        Rz_T[:, 1, 0] = -sy
-        Rz_T[:, 1, 1] = cy
-        Rz_T[:, 2, 2] = 1.0
-        return Rz_T @ R[:-1], dyaw, shift
+        return remove_heading(R[:-1], yaw[:-1]), dyaw, shift
 
     def gap_overlaps(self, t0_ns: int, t1_ns: int) -> bool:
         return any(a < t1_ns and b > t0_ns for a, b in self.gaps)
