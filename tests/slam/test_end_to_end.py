@@ -85,8 +85,9 @@ def test_a_runaway_navigator_is_restarted_and_flagged(flight, monkeypatch):
     real = ins.InertialNavigator.update_pose
 
     def runaway(self, stamp_ns, z, R):
-        real(self, stamp_ns, z, R)
+        d2 = real(self, stamp_ns, z, R)
         self.x[7] += 0.3
+        return d2
 
     def broken(grid, origin, res, unknown, pts, initial, prior, *args):
         return MatchResult(np.asarray(prior, float), 0.9, np.eye(3), 0.0)

@@ -331,13 +331,6 @@ class InertialNavigator:
         R, p = self._states_at(np.array([stamp_ns], np.int64))
         return np.array([p[0, 0], p[0, 1], float(_yaw_of(R[0]))])
 
-    def innovation(self, stamp_ns: int, z: np.ndarray, R: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(residual (3,), innovation covariance (3, 3)) of a pose measurement, without applying it."""
-        self._rewind_to(stamp_ns)
-        H = self._pose_jacobian()
-        r = self._residual(z)
-        return r, H @ self.P @ H.T + R
-
     def _residual(self, z: np.ndarray) -> np.ndarray:
         r = np.asarray(z, np.float64) - np.array([self.x[4], self.x[5], self.yaw])
         r[2] = (r[2] + math.pi) % (2 * math.pi) - math.pi
@@ -357,10 +350,13 @@ class InertialNavigator:
             H[2, 6 + k] = (_yaw_of(Rp) - _yaw_of(Rm)) / (2 * eps)
         return H
 
-    def update_pose(self, stamp_ns: int, z: np.ndarray, R: np.ndarray) -> None:
+    def update_pose(self, stamp_ns: int, z: np.ndarray, R: np.ndarray) -> float:
         """Kalman update with a measured (x, y, yaw) ``z`` of covariance ``R`` (3, 3) at ``stamp_ns``.
 
         A zero-vertical-velocity pseudo-measurement rides along (the height channel is otherwise blind).
+
+        Returns:
+            The pose measurement's squared Mahalanobis distance from the prediction (chi^2, 3 dof).
         """
         self._rewind_to(stamp_ns)
         H3 = self._pose_jacobian()
@@ -372,6 +368,7 @@ class InertialNavigator:
         Rf[:3, :3] = R
         Rf[3, 3] = self.noise.vertical_velocity_sigma**2
         S = H @ self.P @ H.T + Rf
+        d2 = float(r[:3] @ np.linalg.solve(S[:3, :3], r[:3]))
         K = np.linalg.solve(S, H @ self.P).T
         dx = K @ r
         self.x[4:7] += dx[0:3]
@@ -384,6 +381,7 @@ class InertialNavigator:
         P = IKH @ self.P @ IKH.T + K @ Rf @ K.T
         self.P = 0.5 * (P + P.T)
         self._checkpoint = (self.t, self.k_next, self.x.copy(), self.P.copy())
+        return d2
 
     def reset_velocity(self, stamp_ns: int, sigma_mps: float) -> None:
         """Set the velocity to zero with ``sigma_mps`` uncertainty (after a divergence)."""

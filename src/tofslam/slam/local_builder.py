@@ -442,11 +442,8 @@ class LocalTrajectoryBuilder:
         if degenerate:
             R[:2, :2] += (cfg.pose_graph.degenerate_sigma_m**2) * np.outer(ddir, ddir)
         R[2, 2] = res.yaw_variance(math.radians(cfg.matcher.yaw_sigma_deg))
-        r, S = self.ins.innovation(t_ref, pose, R)
-        d2 = float(r @ np.linalg.solve(S, r))
-        if d2 > cfg.matcher.max_innovation_chi2:
+        if self.ins.update_pose(t_ref, pose, R) > cfg.matcher.max_innovation_chi2:
             flags.append("inconsistent")
-        self.ins.update_pose(t_ref, pose, R)
         x = self.ins.x
         return np.array([x[4], x[5], wrap_angle(self.ins.yaw)])
 
