@@ -5,6 +5,7 @@ seed: 0
 filter:
   min_range_m: 0.05
   max_hit_range_m: null
+  cut_at_mode_reach: true
   free_space_reach_m: 1.0
   min_z_m: -0.3
   max_z_m: 0.3
@@ -65,6 +66,7 @@ matcher:
   low_score: 0.45
   max_unmapped_share: 0.5
   max_innovation_chi2: 13.8
+  skip_unknown: true
   position_sigma_m: 0.03
   yaw_sigma_deg: 0.5
   keep_matched_position: true

@@ -76,3 +76,31 @@ def test_no_target_reading_becomes_free_ray_along_its_zone_axis():
     assert rays.is_hit.tolist() == [True, True, False]
     np.testing.assert_allclose(rays.origins_base[2], [0.05, 0.0, 0.0])
     np.testing.assert_allclose(rays.ends_base[2], np.array([0.05, 0, 0]) + 2.5 * axis, atol=1e-5)
+
+
+def test_readings_beyond_a_sensors_mode_reach_are_no_target_for_that_sensor_only():
+    # Two sensors looking along +x, each with a reading at 1.0 m and one at 2.6 m; sensor 0's
+    # mode reaches 2.5 m (beyond it the VL53L1X compresses ranges), sensor 1 has no limit.
+    tf = {f"tof_{s:02d}": StaticTransform("base_link", f"tof_{s:02d}", np.zeros(3), np.array([1.0, 0, 0, 0]))
+          for s in (0, 1)}
+    r = np.array([1.0, 2.6, 1.0, 2.6], np.float32)
+    pts = np.column_stack([r, np.zeros(4), np.zeros(4)]).astype(np.float32)
+    tof = TofPoints(np.arange(4, dtype=np.int64), np.arange(4, dtype=np.int64), pts, r,
+                    np.array([0, 0, 1, 1], np.uint16), np.zeros(4, np.uint8), np.zeros(4, np.uint8))
+    reach = estimate_reach(tof.ranges_m, tof.status == 0, 1.0, 4.0)
+    rays, _ = tof_rays(tof, tf, reach, 0.05, {0: 2.5})
+    assert rays.is_hit.tolist() == [True, False, True, True]
+    # The cut reading adds free space along its axis to the no-target reach (1.0 m), not to 2.6 m.
+    np.testing.assert_allclose(rays.ends_base[1], [1.0, 0.0, 0.0], atol=1e-6)
+
+
+def test_mode_reaches_come_from_each_sensors_mode():
+    from tofslam.sensors.layout import load_layout
+    from tofslam.slam.readings import mode_reaches
+
+    layout = load_layout("ring:4", "3x3-33ms-long")
+    reaches = mode_reaches(layout)
+    assert sorted(reaches) == [0, 1, 2, 3]
+    # The thesis measured 3x3 zones at 33 ms (long preset) reliable to 2.5 m (section 4.1.2).
+    assert list(reaches.values()) == pytest.approx([2.5] * 4)
+    assert mode_reaches(load_layout("ring:4", "1x1-33ms-long"))[0] > 3.0

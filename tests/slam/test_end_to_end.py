@@ -103,3 +103,23 @@ def test_a_runaway_navigator_is_restarted_and_flagged(flight, monkeypatch):
     speed = np.hypot(*np.diff(p[:, :2], axis=0).T) / np.diff(t)
     assert speed.max() < 3.0 + 0.5  # restarted before it got far past the limit
     assert result.low_quality_share >= len(flagged) / len(nodes)
+
+
+def test_layout_beside_the_recording_sets_the_mode_reach_cut(flight, tmp_path):
+    from tofslam.sensors.layout import load_layout
+
+    rec = write_recording(flight, tmp_path / "rec")
+    layout = load_layout("ring:8", "3x3-33ms-long")
+    (rec / "layout.yaml").write_text(
+        "name: ring8\nmode: 3x3-33ms-long\nsensors:\n"
+        + "".join(f"- {{name: s{s.index}, position_m: [0.0, 0.0, 0.0], yaw_deg: {s.yaw_deg}}}\n" for s in layout.sensors)
+    )
+    run_slam(rec, out_dir=tmp_path / "run", evaluate_ground_truth=False)
+    log = (tmp_path / "run" / "log.txt").read_text()
+    assert "valid readings at or beyond the mode's reach (2.50 m, layout.yaml) count as no target" in log
+    # A layout that does not load is reported and not used; the run goes on.
+    (rec / "layout.yaml").write_text("sensors: 3\n")
+    run_slam(rec, out_dir=tmp_path / "run2", evaluate_ground_truth=False)
+    log = (tmp_path / "run2" / "log.txt").read_text()
+    assert "layout.yaml: not used" in log
+    assert "no usable layout.yaml beside the recording: readings beyond the modes' reach are kept as hits" in log

@@ -92,3 +92,27 @@ def test_room_is_not_degenerate(room):
     res = match_least_squares(g.match, g.origin_xy, g.resolution_m, g.unknown_prob, _scan(w, true), true, true, 1.0, 0.0, 0.0)
     deg = analyse_degeneracy(res.information, 0.08)
     assert not deg.degenerate and deg.ratio > 0.2
+
+
+def test_points_past_a_walls_observed_end_do_not_pull_the_match_back():
+    # A wall along y = 1.025 observed (hits and the free space before them) for x in [-2, 0]; a new
+    # scan sees it from -1 to +0.6 m: its points past x = 0 fall in never-observed cells. The true
+    # pose is the prior (0, 0, 0). On the smooth grid the wall's observed end pulls those points
+    # back along the wall (against the motion that revealed them); with the known mask they get
+    # no gradient.
+    g = ProbabilityGrid(0.05, np.array([0.0, 0.0]), 4.0, 0.62, 0.4, 0.1, 0.9, 0.5, 0.1)
+    x = np.arange(-2.0, 0.0, 0.01)
+    for _ in range(3):
+        g.insert(np.column_stack([x - 0.5, np.full_like(x, -0.5)]), np.column_stack([x, np.full_like(x, 1.025)]),
+                 np.ones(len(x), bool), 0.6)
+    xs = np.arange(-1.0, 0.6, 0.02)
+    pts = np.column_stack([xs, np.full_like(xs, 1.025)])
+    args = (g.match, g.origin_xy, g.resolution_m, g.unknown_prob, pts, np.zeros(3), np.zeros(3), 1.0, 0.75, 20.0)
+    pulled = match_least_squares(*args)
+    masked = match_least_squares(*args, known=g.known)
+    assert pulled.pose[0] < -0.01
+    assert abs(masked.pose[0]) < 0.006
+    assert abs(masked.pose[1]) < 0.005
+    # The masked points still count as misfits: same points, so the residual scale sees them.
+    assert masked.n_points == pulled.n_points == len(pts)
+    assert masked.points_cost > 0.25 * len(xs[xs > 0.05]) / len(pts) * 0.9

@@ -28,7 +28,7 @@ from tofslam.slam.config import SlamConfig, load_user_config, resolve_config
 from tofslam.slam.diagnostics import InputReport, analyse_imu, analyse_tof
 from tofslam.slam.imu import rest_gyro_bias, run_attitude_filter
 from tofslam.slam.ins import InertialNavigator, InsNoise
-from tofslam.slam.readings import RangeRays, dense_cloud_rays, estimate_reach, iter_cycles, tof_rays
+from tofslam.slam.readings import RangeRays, dense_cloud_rays, estimate_reach, iter_cycles, mode_reaches, tof_rays
 from tofslam.slam.slam2d import Slam2D, SlamOutput
 
 Progress = Callable[[float], None]
@@ -146,6 +146,22 @@ class _Inputs:
     def tf_static(self) -> dict:
         return self.rec.tf_static if self.synthetic else self.rec.tf_static()
 
+    def layout(self, report: InputReport):
+        """The sensor layout saved beside the recording (``layout.yaml``), or None."""
+        if self.synthetic:
+            return getattr(self.rec, "layout", None)
+        path = Path(self.folder) / "layout.yaml" if self.folder is not None else None
+        if path is None or not path.is_file():
+            return None
+        from tofslam.errors import TofslamError
+        from tofslam.sensors.layout import load_layout
+
+        try:
+            return load_layout(path)
+        except TofslamError as exc:
+            report.warn(f"{path}: not used ({exc})")
+            return None
+
     def ground_truth(self) -> Trajectory | None:
         return self.rec.ground_truth if self.synthetic else self.rec.ground_truth()
 
@@ -215,7 +231,16 @@ def _run_sparse(inp: _Inputs, config, report: InputReport, progress: Progress | 
         f"{reach.max_hit_range_m:.3f} m count as no target ({reach.clamped_share * 100:.1f} % of valid readings sit at "
         f"the largest range)"
     )
-    rays, missing = tof_rays(tof, tf, reach, cfg.filter.min_range_m)
+    sensor_limits = None
+    if cfg.filter.cut_at_mode_reach:
+        layout = inp.layout(report)
+        if layout is not None:
+            sensor_limits = mode_reaches(layout)
+            text = ", ".join(f"{v:.2f} m" for v in sorted(set(sensor_limits.values())))
+            report.lines.append(f"valid readings at or beyond the mode's reach ({text}, layout.yaml) count as no target")
+        else:
+            report.lines.append("no usable layout.yaml beside the recording: readings beyond the modes' reach are kept as hits")
+    rays, missing = tof_rays(tof, tf, reach, cfg.filter.min_range_m, sensor_limits)
     if missing:
         report.warn(f"no tf_static frame tof_NN for sensors {missing}: their mount point is taken as base_link's origin")
     n_hits = int(rays.is_hit.sum())

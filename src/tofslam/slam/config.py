@@ -32,6 +32,12 @@ class RangeFilterConfig(StrictModel):
         None, gt=0.0,
         description="readings at or beyond this add free space only; null = the sensors' reach found in the recording",
     )
+    cut_at_mode_reach: bool = Field(
+        True,
+        description="valid readings at or beyond a sensor's mode reach (from the layout.yaml beside the recording) count "
+                    "as no target: the VL53L1X compresses them toward the reach (thesis 4.1.2: 2.75 m at a true 3 m). "
+                    "Measured on thesis-2d-physical: 9 -> 13 of 17 rows tracked",
+    )
     free_space_reach_m: float | None = Field(
         1.0, gt=0.0,
         description="length of the free-space ray of a no-target reading; null = the reach found in the recording. A "
@@ -195,6 +201,13 @@ class MatcherConfig(StrictModel):
     )
     max_innovation_chi2: float = Field(
         13.8, gt=0.0, description="a match farther from the IMU prediction than this chi^2 (2 dof; 13.8 = 0.1 %) is flagged"
+    )
+    skip_unknown: bool = Field(
+        True,
+        description="points in never-observed cells get no gradient (their misfit still counts in the residual scale). "
+                    "At the frontier of a half-seen wall the smooth grid pulls new points back along the wall, against "
+                    "the motion: the matcher trailed and maps came out small (2.5 cm range noise: 4.9 % against 2.2 %). "
+                    "Measured: thesis-2d 8 x 3x3 220 ms 2.75 m 11.1 -> 5.7 cm, thesis-2d-physical 13 -> 14 of 17 tracked",
     )
     position_sigma_m: float = Field(
         0.03, gt=0.0, description="motion filter: std of a matched position along its best-constrained direction"

@@ -75,7 +75,7 @@ def bicubic(prob, gx, gy, unknown):
 
 
 @nb.njit(cache=True)
-def _cost_and_normal_eqs(prob, ox, oy, res, unknown, pts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, with_priors):
+def _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, with_priors):
     n = pts.shape[0]
     s = w_occ / math.sqrt(max(n, 1))
     cs = math.cos(pose[2])
@@ -89,7 +89,18 @@ def _cost_and_normal_eqs(prob, ox, oy, res, unknown, pts, free_pts, w_free, pose
         py = pts[i, 1]
         qx = cs * px - sn * py + pose[0]
         qy = sn * px + cs * py + pose[1]
-        val, dgx, dgy = bicubic(prob, (qx - ox) / res, (qy - oy) / res, unknown)
+        gx = (qx - ox) / res
+        gy = (qy - oy) / res
+        if known.shape[0] > 0:
+            kr = int(math.floor(gy))
+            kc = int(math.floor(gx))
+            if kr < 0 or kr >= known.shape[0] or kc < 0 or kc >= known.shape[1] or known[kr, kc] == 0:
+                # Never observed: no gradient (the frontier of a half-seen wall would pull the
+                # point back along the wall), but its misfit still counts in the residual scale.
+                score += unknown
+                cost += (s * (1.0 - unknown)) ** 2
+                continue
+        val, dgx, dgy = bicubic(prob, gx, gy, unknown)
         score += val
         r_i = s * (1.0 - val)
         jx = -s * dgx / res
@@ -137,9 +148,9 @@ def _cost_and_normal_eqs(prob, ox, oy, res, unknown, pts, free_pts, w_free, pose
 
 
 @nb.njit(cache=True)
-def _lm_solve(prob, ox, oy, res, unknown, pts, free_pts, w_free, initial, prior, w_occ, w_t, w_r, max_iterations):
+def _lm_solve(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, initial, prior, w_occ, w_t, w_r, max_iterations):
     pose = initial.copy()
-    cost, H, g, score = _cost_and_normal_eqs(prob, ox, oy, res, unknown, pts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, True)
+    cost, H, g, score = _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, True)
     lam = 1e-3
     for _ in range(max_iterations):
         A = H.copy()
@@ -148,7 +159,7 @@ def _lm_solve(prob, ox, oy, res, unknown, pts, free_pts, w_free, initial, prior,
         step = -np.linalg.solve(A, g)
         cand = pose + step
         c_cost, c_H, c_g, c_score = _cost_and_normal_eqs(
-            prob, ox, oy, res, unknown, pts, free_pts, w_free, cand, prior, w_occ, w_t, w_r, True
+            prob, known, ox, oy, res, unknown, pts, free_pts, w_free, cand, prior, w_occ, w_t, w_r, True
         )
         if c_cost < cost:
             pose = cand
@@ -163,7 +174,7 @@ def _lm_solve(prob, ox, oy, res, unknown, pts, free_pts, w_free, initial, prior,
             lam *= 10.0
             if lam > 1e6:
                 break
-    cost_pts, H_pts, _, score = _cost_and_normal_eqs(prob, ox, oy, res, unknown, pts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, False)
+    cost_pts, H_pts, _, score = _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, False)
     return pose, cost, H_pts, score, cost_pts
 
 
@@ -230,6 +241,7 @@ def match_least_squares(
     max_iterations: int = 20,
     free_points_xy: np.ndarray | None = None,
     free_space_weight: float = 0.0,
+    known: np.ndarray | None = None,
 ) -> MatchResult:
     """Refine a scan pose on the smooth grid (see module docstring).
 
@@ -243,12 +255,15 @@ def match_least_squares(
             each hit), scan frame; each costs ``free_space_weight`` times a hit's weight times
             its excess probability over ``unknown_prob`` (see :func:`free_space_samples`).
         free_space_weight: 0 = free space ignored (Cartographer's matcher).
+        known: (H, W) uint8, 1 where the grid was observed; points in never-observed cells then
+            get no gradient, only their misfit ``(1 - unknown_prob)`` in the cost (None = off).
     """
     pts = np.ascontiguousarray(points_xy, np.float64)
     free = np.zeros((0, 2)) if free_points_xy is None or free_space_weight <= 0 else free_points_xy
     free = np.ascontiguousarray(free, np.float64)
+    kn = np.zeros((0, 0), np.uint8) if known is None else known
     pose, cost, H, score, cost_pts = _lm_solve(
-        grid_prob, float(origin_xy[0]), float(origin_xy[1]), float(resolution_m), float(unknown_prob),
+        grid_prob, kn, float(origin_xy[0]), float(origin_xy[1]), float(resolution_m), float(unknown_prob),
         pts, free, float(free_space_weight), np.asarray(initial_pose, np.float64),
         np.asarray(prior_pose, np.float64), float(occupied_space_weight), float(translation_weight),
         float(rotation_weight), int(max_iterations),

@@ -115,7 +115,8 @@ def sensor_mounts(tf_static: dict, sensors: np.ndarray) -> tuple[dict[int, np.nd
     return origins, axes, missing
 
 
-def tof_rays(tof, tf_static: dict, reach: ReachEstimate, min_range_m: float) -> tuple[RangeRays, list[int]]:
+def tof_rays(tof, tf_static: dict, reach: ReachEstimate, min_range_m: float,
+             sensor_max_hit_m: dict[int, float] | None = None) -> tuple[RangeRays, list[int]]:
     """Rays of every zone reading of a sparse recording.
 
     Args:
@@ -123,6 +124,8 @@ def tof_rays(tof, tf_static: dict, reach: ReachEstimate, min_range_m: float) -> 
         tf_static: child frame -> StaticTransform (``tof_NN`` frames give the mount points).
         reach: see :func:`estimate_reach`.
         min_range_m: valid readings closer than this are dropped.
+        sensor_max_hit_m: per sensor index, valid readings at or beyond this count as no target
+            too (the mode's reach, :func:`mode_reaches`); sensors not listed use ``reach`` alone.
 
     Returns:
         (rays, sensors without a tf_static frame).
@@ -153,8 +156,11 @@ def tof_rays(tof, tf_static: dict, reach: ReachEstimate, min_range_m: float) -> 
         s = int(ukeys[k] // 256)
         zone_axis[k] = axes_by.get(s, np.array([1.0, 0.0, 0.0]))
     axis = zone_axis[inv]
-    hit = valid & (rng < reach.max_hit_range_m) & (rng >= min_range_m)
-    free = ~valid | (valid & (rng >= reach.max_hit_range_m))
+    limit = np.full(n, reach.max_hit_range_m)
+    for s, lim in (sensor_max_hit_m or {}).items():
+        limit[sensor == s] = min(float(lim), reach.max_hit_range_m)
+    hit = valid & (rng < limit) & (rng >= min_range_m)
+    free = ~valid | (valid & (rng >= limit))
     keep = hit | free
     ends = np.where(hit[:, None], pts, origins + axis * reach.reach_m)
     rays = RangeRays(
@@ -162,6 +168,17 @@ def tof_rays(tof, tf_static: dict, reach: ReachEstimate, min_range_m: float) -> 
         ends[keep], hit[keep], sensor[keep], tof.zone[keep].astype(np.int32),
     )
     return rays, missing
+
+
+def mode_reaches(layout) -> dict[int, float]:
+    """Sensor index -> its operating mode's reach (:meth:`OperatingMode.figures`), metres.
+
+    Beyond the reach a VL53L1X still reports valid ranges, but compressed toward it as the signal
+    fades: thesis sections 4.1.2 and 4.2.4 measured 2.75 m at a true 3 m for 4x4 and 3x3 zones,
+    and the physical reading model reproduces it (about -15 cm at a true 2.5-3 m for 3x3, long
+    preset). Such hits shift whole walls toward the drone, so the SLAM counts them as no target.
+    """
+    return {int(s.index): float(s.mode.figures().reach_m) for s in layout.sensors}
 
 
 def dense_cloud_rays(cloud, T_base_lidar: np.ndarray, tilt: np.ndarray, min_z_m: float, max_z_m: float,
