@@ -66,7 +66,7 @@ matcher:
   low_score: 0.5
   max_unmapped_share: 0.5
   max_innovation_chi2: 13.8
-  skip_unknown: true
+  skip_unknown: false
   position_sigma_m: 0.03
   yaw_sigma_deg: 0.5
   keep_matched_position: true
@@ -86,7 +86,7 @@ motion_filter:
 loop_closure:
   enabled: true
   sampling_ratio: 0.3
-  max_distance_m: 4.0
+  max_distance_m: 1.5
   linear_window_m: 1.0
   angular_window_deg: 15.0
   min_score: 0.65

@@ -86,7 +86,7 @@ motion_filter:
 loop_closure:
   enabled: true
   sampling_ratio: 0.3
-  max_distance_m: 4.0
+  max_distance_m: 1.5
   linear_window_m: 1.0
   angular_window_deg: 15.0
   min_score: 0.6

@@ -74,3 +74,36 @@ def test_loop_closure_pulls_drifted_end_back_to_the_start(planar_scan_xy):
     graph.optimize()
     end_open = compose(inverse(compose(graph.node_global[0], inverse(truth[0]))), graph.node_global[n - 1])
     assert np.hypot(*(end_open[:2] - truth[n - 1][:2])) > 0.3
+
+
+def test_only_nodes_near_one_of_a_submaps_viewpoints_are_searched():
+    # Submap 0 was seen from x = 0, 0.5, 1.0 (its centre: 0.5). A zone reading depends on where it
+    # was seen from, so a node is searched against a submap only within max_distance_m of one of
+    # its viewpoints, not of its centre.
+    cfg = family_defaults("multizone").model_copy(deep=True)
+    cfg.loop_closure.sampling_ratio = 1.0
+    cfg.loop_closure.max_distance_m = 1.5
+    cfg.loop_closure.min_hits = 3
+    g = cfg.grid
+    sm = Submap(0, np.zeros(3), ProbabilityGrid(0.05, np.zeros(2), 4.0, g.hit_probability, g.miss_probability,
+                                                g.min_probability, g.max_probability, g.unknown_probability))
+    wall = np.column_stack([np.linspace(-1, 3, 40), np.full(40, 1.0)])
+    graph = PoseGraph(cfg, np.random.default_rng(0))
+    for i, x in enumerate([0.0, 0.5, 1.0]):
+        pose = np.array([x, 0.0, 0.0])
+        node = _node(i, pose, _scan(wall - pose[:2]), [0])
+        sm.grid.insert(np.tile(pose[:2], (len(wall), 1)), wall, np.ones(len(wall), bool), 0.6)
+        sm.node_ids.append(i)
+        graph.add_node(node, [sm])
+    sm.finished = True
+    graph.on_submap_finished(sm)
+    assert graph.n_searches == 0  # its own nodes are never searched against it
+    other = Submap(1, np.array([2.0, 0.0, 0.0]), sm.grid)
+    for i, x in [(3, 2.4), (4, -1.6)]:  # 1.4 m from the viewpoint at 1.0; 1.6 m from the one at 0.0
+        pose = np.array([x, 0.0, 0.0])
+        node = _node(i, pose, _scan(wall - pose[:2]), [1])
+        graph.add_node(node, [sm, other])
+        before = graph.n_searches
+        graph.search_new_node(node)
+        # Both are within 2.1 m of the centre (0.5, 0); only the first is near a viewpoint.
+        assert graph.n_searches - before == (1 if i == 3 else 0)

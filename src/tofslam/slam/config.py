@@ -254,7 +254,15 @@ class LoopClosureConfig(StrictModel):
 
     enabled: bool = True
     sampling_ratio: float = Field(0.3, gt=0.0, le=1.0, description="share of node/submap pairs searched")
-    max_distance_m: float = Field(4.0, gt=0.0, description="only submaps whose centre is this close to the node's estimate")
+    max_distance_m: float = Field(
+        1.5, gt=0.0,
+        description="only submaps seen from a node this close to the node's estimate are searched. A zone reading depends "
+                    "on where it was seen from (the cone's footprint on corners and oblique walls): matched against a "
+                    "submap seen from farther away, a node is pulled toward that submap's viewpoints (measured on "
+                    "thesis-a, 13 x 4x4 30 Hz: closure error median 1 cm within 0.6 m of a viewpoint, 18 cm at "
+                    "1.5-2.5 m, always toward the submap). Measured: 13 x 4x4 30 Hz 19.3 -> 7.6 cm (4 m from the "
+                    "submap's centre, the former rule)",
+    )
     linear_window_m: float = Field(1.0, gt=0.0)
     angular_window_deg: float = Field(15.0, gt=0.0)
     min_score: float = Field(0.6, gt=0.0, lt=1.0)
@@ -315,7 +323,10 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         "surfaces": {"enabled": False},
         "grid": {"resolution_m": 0.05},
         "submaps": {"num_scans": 90},
-        "matcher": {"translation_weight": 1.0, "rotation_weight": 10.0, "low_score": 0.5},
+        # A LIDAR sweep sees the whole horizon, so few of its points sit past a wall's observed end;
+        # the gradient of unknown cells next to voxelised walls helps it (thesis-a dense row: 8.1 cm
+        # with matcher.skip_unknown, 6.4 cm without).
+        "matcher": {"translation_weight": 1.0, "rotation_weight": 10.0, "low_score": 0.5, "skip_unknown": False},
         "loop_closure": {"min_score": 0.65, "optimize_every_n_nodes": 90},
     },
     "sparse": {

@@ -74,6 +74,7 @@ class PoseGraph:
         self.n_optimizations = 0
         self._nodes: list[Node] = []
         self._submaps: list[Submap] = []
+        self._viewpoint_cache: dict[int, tuple[tuple[int, int], np.ndarray]] = {}
 
     # -- bookkeeping --------------------------------------------------------------------------
     def _local_to_global(self, submap_index: int) -> np.ndarray:
@@ -120,10 +121,23 @@ class PoseGraph:
         if lc.skip_degenerate and node.degenerate:
             return False
         sm = self._submaps[k]
-        centre = self.submap_global[k][:2] + rot2(self.submap_global[k][2]) @ (
-            np.mean([self._nodes[i].pose_local[:2] for i in sm.node_ids], axis=0) - sm.origin_pose[:2]
-        ) if sm.node_ids else self.submap_global[k][:2]
-        return float(np.hypot(*(self.node_global[node.index][:2] - centre))) <= lc.max_distance_m
+        if not sm.node_ids:
+            return False
+        # Distance to the submap's nearest viewpoint, not to its centre: a zone reading depends on
+        # where it was seen from (the cone's footprint on a corner or an oblique wall), so a scan
+        # matched against a submap seen from far away is pulled toward that submap's viewpoints.
+        near = self._viewpoints(k) - self.node_global[node.index][:2]
+        return float(np.min(np.einsum("ij,ij->i", near, near))) <= lc.max_distance_m**2
+
+    def _viewpoints(self, k: int) -> np.ndarray:
+        """(M, 2) global positions of the nodes inserted into submap ``k`` (cached per optimization)."""
+        key = (k, self.n_optimizations)
+        hit = self._viewpoint_cache.get(k)
+        if hit is None or hit[0] != key:
+            sm = self._submaps[k]
+            hit = (key, np.array([self.node_global[i][:2] for i in sm.node_ids]))
+            self._viewpoint_cache[k] = hit
+        return hit[1]
 
     def _try_closure(self, node: Node, k: int) -> None:
         lc = self.cfg.loop_closure
@@ -145,7 +159,7 @@ class PoseGraph:
         refined = match_least_squares(
             sm.grid.match, sm.grid.origin_xy - sm.origin_pose[:2], sm.grid.resolution_m, sm.grid.unknown_prob,
             pts, found.pose, found.pose, m.occupied_space_weight, m.translation_weight, m.rotation_weight,
-            m.max_iterations,
+            m.max_iterations, known=sm.grid.known if m.skip_unknown else None,
         )
         rel = refined.pose.copy()
         rel[2] = wrap_angle(rel[2])
