@@ -15,6 +15,9 @@ def slam(
     config: Annotated[Path | None, typer.Option("--config", "-c", help="YAML with the SLAM keys to change.")] = None,
     force: Annotated[bool, typer.Option("--force", help="Replace an existing run folder.")] = False,
     no_eval: Annotated[bool, typer.Option("--no-eval", help="Do not evaluate against ground truth.")] = False,
+    live: Annotated[str | None, typer.Option(
+        "--live", help="Stream the run to rerun: 'spawn' opens the viewer, FILE.rrd saves it, or a rerun+http:// viewer URL "
+                       "(needs pip install 'tofslam[live]').")] = None,
 ) -> None:
     """Localize the drone and map the floor from a sparse (or dense) recording."""
     from rich.console import Console
@@ -33,7 +36,8 @@ def slam(
                   console=console, transient=True) as bar:
         task = bar.add_task("slam", total=1.0)
         result = run_slam(recording, config=config, out_dir=out, force=force,
-                          progress=lambda f: bar.update(task, completed=f), evaluate_ground_truth=not no_eval)
+                          progress=lambda f: bar.update(task, completed=f), evaluate_ground_truth=not no_eval,
+                          live=live)
     o = result.output
     table = Table(title=f"SLAM {result.family} -> {out}")
     table.add_column("figure")

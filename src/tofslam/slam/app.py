@@ -210,7 +210,7 @@ def _attitude(imu, cfg: SlamConfig, report: InputReport):
                                c.gravity_time_constant_s, c.max_accel_deviation_ratio, c.max_gap_s, bias)
 
 
-def _run_sparse(inp: _Inputs, config, report: InputReport, progress: Progress | None):
+def _run_sparse(inp: _Inputs, config, report: InputReport, progress: Progress | None, live=None):
     t_read = time.perf_counter()
     tof = inp.tof()
     imu = inp.imu()
@@ -256,17 +256,21 @@ def _run_sparse(inp: _Inputs, config, report: InputReport, progress: Progress | 
     slam = Slam2D(cfg, track, side if side * side == n_zones else None)
     cycles = list(iter_cycles(rays))
     for i, cyc in enumerate(cycles):
-        slam.add_cycle(cyc)
+        node = slam.add_cycle(cyc)
+        if live is not None and node is not None:
+            live.on_node(slam, node)
         if progress is not None and i % 50 == 0:
             progress(i / max(len(cycles), 1))
     out = slam.finish()
+    if live is not None:
+        live.finish(out)
     if progress is not None:
         progress(1.0)
     span = (rays.stamps_ns[-1] - rays.stamps_ns[0]) * 1e-9 if len(rays) else 0.0
     return cfg, out, float(span), time.perf_counter() - t_start, read_s
 
 
-def _run_dense(inp: _Inputs, config, report: InputReport, progress: Progress | None):
+def _run_dense(inp: _Inputs, config, report: InputReport, progress: Progress | None, live=None):
     cfg = _config_for(config, "dense")
     t_read = time.perf_counter()
     imu = inp.imu()
@@ -313,7 +317,9 @@ def _run_dense(inp: _Inputs, config, report: InputReport, progress: Progress | N
         first_ns = cloud.stamp_ns if first_ns is None else first_ns
         last_ns = cloud.stamp_ns
         if pending_stamp is not None and cloud.stamp_ns != pending_stamp and pending:
-            slam.add_cycle(RangeRays.concatenate(pending))
+            node = slam.add_cycle(RangeRays.concatenate(pending))
+            if live is not None and node is not None:
+                live.on_node(slam, node)
             pending = []
         pending.append(rays)
         pending_stamp = cloud.stamp_ns
@@ -328,6 +334,8 @@ def _run_dense(inp: _Inputs, config, report: InputReport, progress: Progress | N
         raise SlamError(f"{inp.source}: no LIDAR ray hit anything within the z band and range limits")
     out = slam.finish()
     processing += time.perf_counter() - t_c
+    if live is not None:
+        live.finish(out)
     if progress is not None:
         progress(1.0)
     span = (last_ns - first_ns) * 1e-9 if first_ns is not None else 0.0
@@ -377,6 +385,7 @@ def run_slam(
     progress: Progress | None = None,
     evaluate_ground_truth: bool = True,
     dim: str = "2d",
+    live: str | None = None,
 ) -> SlamResult:
     """Run the 2D SLAM on a recording and (if ``out_dir``) write a run folder.
 
@@ -390,6 +399,8 @@ def run_slam(
         progress: called with the share of the input processed (0..1).
         evaluate_ground_truth: evaluate at once when the recording has ground truth.
         dim: "2d" (only 2D is implemented).
+        live: stream the run to rerun: ``spawn`` (open the viewer), a ``.rrd`` path to save, or a
+            viewer URL (:mod:`tofslam.slam.live`; needs rerun-sdk).
 
     Raises:
         SlamError: no IMU, no range data, no valid reading; 3D requested.
@@ -403,19 +414,31 @@ def run_slam(
         from tofslam.io.output import check_output_path
 
         check_output_path(Path(out_dir), force)
+    live_view = None
+    if live is not None:
+        from tofslam.slam.live import RerunLive
+
+        live_view = RerunLive(str(live))  # checks the target and the SDK before any work
     inp = _Inputs(recording)
     if not inp.has_imu():
         raise SlamError(f"{inp.source}: no IMU data on /imu (topics: {inp.topics_text()}); the 2D SLAM needs the IMU")
     report = InputReport()
     report.lines.append(f"recording: {inp.source}")
-    if inp.has_tof():
-        cfg, out, span, proc_s, read_s = _run_sparse(inp, config, report, progress)
-        kind = "sparse (/tof/points)"
-    elif inp.has_dense():
-        cfg, out, span, proc_s, read_s = _run_dense(inp, config, report, progress)
-        kind = "dense (/lidar/top, /lidar/bottom)"
-    else:
+    if not (inp.has_tof() or inp.has_dense()):
         raise SlamError(f"{inp.source}: no range data (/tof/points or /lidar/top, /lidar/bottom); topics: {inp.topics_text()}")
+    if live_view is not None:
+        live_view.start()
+    try:
+        if inp.has_tof():
+            cfg, out, span, proc_s, read_s = _run_sparse(inp, config, report, progress, live_view)
+            kind = "sparse (/tof/points)"
+        else:
+            cfg, out, span, proc_s, read_s = _run_dense(inp, config, report, progress, live_view)
+            kind = "dense (/lidar/top, /lidar/bottom)"
+    except BaseException:
+        if live_view is not None:
+            live_view.abort()
+        raise
     nodes = out.nodes
     low = float(np.mean([n.low_quality for n in nodes]))
     deg = float(np.mean([n.degenerate for n in nodes]))
