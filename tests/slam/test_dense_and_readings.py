@@ -104,3 +104,19 @@ def test_mode_reaches_come_from_each_sensors_mode():
     # The thesis measured 3x3 zones at 33 ms (long preset) reliable to 2.5 m (section 4.1.2).
     assert list(reaches.values()) == pytest.approx([2.5] * 4)
     assert mode_reaches(load_layout("ring:4", "1x1-33ms-long"))[0] > 3.0
+
+
+def test_cycles_are_split_the_same_whether_the_rays_come_sorted_or_not():
+    from tofslam.slam.readings import RangeRays, iter_cycles
+
+    n = 12
+    cycle = np.repeat([10, 20, 30], 4).astype(np.int64)
+    rays = RangeRays(np.arange(n, dtype=np.int64), cycle, np.zeros((n, 3)), np.arange(3 * n, dtype=float).reshape(n, 3),
+                     np.ones(n, bool), np.arange(n, dtype=np.int32), np.zeros(n, np.int32))
+    sorted_parts = list(iter_cycles(rays))
+    perm = np.random.default_rng(0).permutation(n)
+    shuffled_parts = list(iter_cycles(rays.take(perm)))
+    assert [len(p) for p in sorted_parts] == [4, 4, 4]
+    for a, b in zip(sorted_parts, shuffled_parts):
+        assert set(np.unique(a.cycle_ns)) == set(np.unique(b.cycle_ns)) and len(np.unique(a.cycle_ns)) == 1
+        assert sorted(a.sensor.tolist()) == sorted(b.sensor.tolist())

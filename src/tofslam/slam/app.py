@@ -254,13 +254,15 @@ def _run_sparse(inp: _Inputs, config, report: InputReport, progress: Progress | 
     n_zones = int(tof.zone.max()) + 1
     side = int(round(n_zones**0.5))
     slam = Slam2D(cfg, track, side if side * side == n_zones else None)
-    cycles = list(iter_cycles(rays))
-    for i, cyc in enumerate(cycles):
+    # Cycles are cut lazily: a list of every cycle's copy doubled the run's memory (112 MB on a
+    # 13-sensor 4x4 30 Hz flight).
+    n_cycles = len(np.unique(rays.cycle_ns))
+    for i, cyc in enumerate(iter_cycles(rays)):
         node = slam.add_cycle(cyc)
         if live is not None and node is not None:
             live.on_node(slam, node)
         if progress is not None and i % 50 == 0:
-            progress(i / max(len(cycles), 1))
+            progress(i / max(n_cycles, 1))
     out = slam.finish()
     if live is not None:
         live.finish(out)
