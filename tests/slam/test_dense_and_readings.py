@@ -120,3 +120,18 @@ def test_cycles_are_split_the_same_whether_the_rays_come_sorted_or_not():
     for a, b in zip(sorted_parts, shuffled_parts):
         assert set(np.unique(a.cycle_ns)) == set(np.unique(b.cycle_ns)) and len(np.unique(a.cycle_ns)) == 1
         assert sorted(a.sensor.tolist()) == sorted(b.sensor.tolist())
+
+
+def test_rays_do_not_depend_on_the_conversion_chunk(monkeypatch):
+    import tofslam.slam.readings as readings
+    from tofslam.slam.synthetic import synthetic_loop_flight
+
+    f = synthetic_loop_flight(4.0)
+    reach = estimate_reach(f.tof.ranges_m, f.tof.status == 0, 1.0, None)
+    whole, _ = tof_rays(f.tof, f.tf_static, reach, 0.05, {0: 1.5})
+    monkeypatch.setattr(readings, "_CHUNK", 97)  # many chunks, boundaries inside read-out cycles
+    parts, _ = tof_rays(f.tof, f.tf_static, reach, 0.05, {0: 1.5})
+    assert len(whole) == len(parts) > 500
+    for name in ("stamps_ns", "cycle_ns", "origins_base", "ends_base", "is_hit", "sensor", "zone"):
+        np.testing.assert_array_equal(getattr(whole, name), getattr(parts, name))
+    assert not whole.is_hit[(whole.sensor == 0) & (np.linalg.norm(whole.ends_base - whole.origins_base, axis=1) > 1.5)].any()

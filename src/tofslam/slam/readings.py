@@ -115,6 +115,10 @@ def sensor_mounts(tf_static: dict, sensors: np.ndarray) -> tuple[dict[int, np.nd
     return origins, axes, missing
 
 
+_CHUNK = 65536
+"""Readings converted to rays per pass (bounds the temporaries of :func:`tof_rays`)."""
+
+
 def tof_rays(tof, tf_static: dict, reach: ReachEstimate, min_range_m: float,
              sensor_max_hit_m: dict[int, float] | None = None) -> tuple[RangeRays, list[int]]:
     """Rays of every zone reading of a sparse recording.
@@ -133,40 +137,58 @@ def tof_rays(tof, tf_static: dict, reach: ReachEstimate, min_range_m: float,
     n = len(tof)
     sensor = tof.sensor.astype(np.int32)
     origins_by, axes_by, missing = sensor_mounts(tf_static, sensor)
-    origins = np.zeros((n, 3))
+    n_sensors = int(sensor.max()) + 1 if n else 0
+    origin_of = np.zeros((n_sensors, 3))
+    limit_of = np.full(n_sensors, reach.max_hit_range_m)
     for s, o in origins_by.items():
-        origins[sensor == s] = o
-    pts = tof.points_base.astype(np.float64)
-    rng = tof.ranges_m.astype(np.float64)
-    valid = (tof.status == 0) & np.isfinite(rng) & np.all(np.isfinite(pts), axis=1)
-    vec = pts - origins
-    norm = np.linalg.norm(vec, axis=1)
-    valid &= norm > 1e-6
-    # Mean axis per (sensor, zone) from valid readings.
+        origin_of[s] = o
+    for s, lim in (sensor_max_hit_m or {}).items():
+        if 0 <= s < n_sensors:
+            limit_of[s] = min(float(lim), reach.max_hit_range_m)
     key = sensor.astype(np.int64) * 256 + tof.zone.astype(np.int64)
     ukeys, inv = np.unique(key, return_inverse=True)
+    # Two passes over chunks of readings: float64 (n, 3) temporaries of a 500k-reading flight
+    # took 260 MB at once.
+    chunks = [slice(a, min(a + _CHUNK, n)) for a in range(0, n, _CHUNK)]
+
+    def _valid(c: slice) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        pts = tof.points_base[c].astype(np.float64)
+        rng = tof.ranges_m[c].astype(np.float64)
+        vec = pts - origin_of[sensor[c]]
+        norm = np.linalg.norm(vec, axis=1)
+        ok = (tof.status[c] == 0) & np.isfinite(rng) & np.all(np.isfinite(pts), axis=1) & (norm > 1e-6)
+        return ok, vec, norm
+
+    # Mean axis per (sensor, zone) from valid readings.
     dir_sum = np.zeros((len(ukeys), 3))
-    safe = np.where(norm > 1e-6, norm, 1.0)
-    np.add.at(dir_sum, inv[valid], vec[valid] / safe[valid, None])
+    for c in chunks:
+        ok, vec, norm = _valid(c)
+        np.add.at(dir_sum, inv[c][ok], vec[ok] / norm[ok, None])
     dn = np.linalg.norm(dir_sum, axis=1)
     zone_axis = np.zeros_like(dir_sum)
-    ok = dn > 1e-9
-    zone_axis[ok] = dir_sum[ok] / dn[ok, None]
-    for k in np.flatnonzero(~ok):
+    found = dn > 1e-9
+    zone_axis[found] = dir_sum[found] / dn[found, None]
+    for k in np.flatnonzero(~found):
         s = int(ukeys[k] // 256)
         zone_axis[k] = axes_by.get(s, np.array([1.0, 0.0, 0.0]))
-    axis = zone_axis[inv]
-    limit = np.full(n, reach.max_hit_range_m)
-    for s, lim in (sensor_max_hit_m or {}).items():
-        limit[sensor == s] = min(float(lim), reach.max_hit_range_m)
-    hit = valid & (rng < limit) & (rng >= min_range_m)
-    free = ~valid | (valid & (rng >= limit))
-    keep = hit | free
-    ends = np.where(hit[:, None], pts, origins + axis * reach.reach_m)
-    rays = RangeRays(
-        tof.stamps_ns[keep].astype(np.int64), tof.header_stamps_ns[keep].astype(np.int64), origins[keep],
-        ends[keep], hit[keep], sensor[keep], tof.zone[keep].astype(np.int32),
-    )
+    parts = []
+    for c in chunks:
+        valid, _, _ = _valid(c)
+        rng = tof.ranges_m[c].astype(np.float64)
+        limit = limit_of[sensor[c]]
+        hit = valid & (rng < limit) & (rng >= min_range_m)
+        keep = hit | ~valid | (rng >= limit)
+        org = origin_of[sensor[c][keep]]
+        ends = np.where(hit[keep, None], tof.points_base[c][keep].astype(np.float64),
+                        org + zone_axis[inv[c][keep]] * reach.reach_m)
+        parts.append(RangeRays(
+            tof.stamps_ns[c][keep].astype(np.int64), tof.header_stamps_ns[c][keep].astype(np.int64), org, ends,
+            hit[keep], sensor[c][keep], tof.zone[c][keep].astype(np.int32),
+        ))
+    if not parts:
+        return RangeRays(np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros((0, 3)), np.zeros((0, 3)),
+                         np.zeros(0, bool), np.zeros(0, np.int32), np.zeros(0, np.int32)), missing
+    rays = RangeRays.concatenate(parts) if len(parts) > 1 else parts[0]
     return rays, missing
 
 
