@@ -60,3 +60,19 @@ def test_cli_live_option(flight, tmp_path):
     assert _rows(tmp_path / "live.rrd")["/map/scan"] > 20
     assert main(["slam", str(rec), "--out", str(tmp_path / "run2"), "--live", "nowhere"]) == 2
     assert not (tmp_path / "run2").exists()
+
+
+def test_without_the_sdk_the_live_view_is_a_clear_error(flight, tmp_path, monkeypatch):
+    import builtins
+
+    real_import = builtins.__import__
+
+    def no_rerun(name, *args, **kwargs):
+        if name == "rerun" or name.startswith("rerun."):
+            raise ImportError("No module named 'rerun'")
+        return real_import(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_rerun)
+    with pytest.raises(SlamError, match=r"--live needs the rerun SDK: pip install 'tofslam\[live\]'"):
+        run_slam(flight, live=str(tmp_path / "run.rrd"))
+    assert list(tmp_path.iterdir()) == []

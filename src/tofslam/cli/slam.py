@@ -17,7 +17,7 @@ def slam(
     no_eval: Annotated[bool, typer.Option("--no-eval", help="Do not evaluate against ground truth.")] = False,
     live: Annotated[str | None, typer.Option(
         "--live", help="Stream the run to rerun: 'spawn' opens the viewer, FILE.rrd saves it, or a rerun+http:// viewer URL "
-                       "(needs pip install 'tofslam[live]').")] = None,
+                       "(needs rerun-sdk: the package's 'live' extra).")] = None,
 ) -> None:
     """Localize the drone and map the floor from a sparse (or dense) recording."""
     from rich.console import Console
