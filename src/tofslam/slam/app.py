@@ -148,10 +148,10 @@ class _Inputs:
 
     def layout(self, report: InputReport):
         """The sensor layout saved beside the recording (``layout.yaml``), or None."""
-        if self.synthetic:
-            return getattr(self.rec, "layout", None)
-        path = Path(self.folder) / "layout.yaml" if self.folder is not None else None
-        if path is None or not path.is_file():
+        if self.folder is None:  # a synthetic flight, or a bare bag path
+            return None
+        path = Path(self.folder) / "layout.yaml"
+        if not path.is_file():
             return None
         from tofslam.errors import TofslamError
         from tofslam.sensors.layout import load_layout

@@ -161,8 +161,10 @@ def tof_rays(tof, tf_static: dict, reach: ReachEstimate, min_range_m: float,
 
     # Mean axis per (sensor, zone) from valid readings.
     dir_sum = np.zeros((len(ukeys), 3))
+    valid_all = np.zeros(n, bool)
     for c in chunks:
         ok, vec, norm = _valid(c)
+        valid_all[c] = ok
         np.add.at(dir_sum, inv[c][ok], vec[ok] / norm[ok, None])
     dn = np.linalg.norm(dir_sum, axis=1)
     zone_axis = np.zeros_like(dir_sum)
@@ -173,7 +175,7 @@ def tof_rays(tof, tf_static: dict, reach: ReachEstimate, min_range_m: float,
         zone_axis[k] = axes_by.get(s, np.array([1.0, 0.0, 0.0]))
     parts = []
     for c in chunks:
-        valid, _, _ = _valid(c)
+        valid = valid_all[c]
         rng = tof.ranges_m[c].astype(np.float64)
         limit = limit_of[sensor[c]]
         hit = valid & (rng < limit) & (rng >= min_range_m)
