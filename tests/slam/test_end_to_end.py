@@ -114,9 +114,15 @@ def test_layout_beside_the_recording_sets_the_mode_reach_cut(flight, tmp_path):
         "name: ring8\nmode: 3x3-33ms-long\nsensors:\n"
         + "".join(f"- {{name: s{s.index}, position_m: [0.0, 0.0, 0.0], yaw_deg: {s.yaw_deg}}}\n" for s in layout.sensors)
     )
-    run_slam(rec, out_dir=tmp_path / "run", evaluate_ground_truth=False)
+    def longest_hit(result):
+        return max(float(np.max(np.hypot(*(n.scan.hits_xy - n.scan.hit_origins_xy).T))) for n in result.output.nodes
+                   if len(n.scan.hits_xy))
+
+    cut = run_slam(rec, out_dir=tmp_path / "run", evaluate_ground_truth=False)
     log = (tmp_path / "run" / "log.txt").read_text()
     assert "valid readings at or beyond the mode's reach (2.50 m, layout.yaml) count as no target" in log
+    # The cut reaches the scans: no hit at 2.5 m or more (the flight's sensors range to 2.75 m).
+    assert longest_hit(cut) < 2.5 < longest_hit(run_slam(flight))
     # A layout that does not load is reported and not used; the run goes on.
     (rec / "layout.yaml").write_text("sensors: 3\n")
     run_slam(rec, out_dir=tmp_path / "run2", evaluate_ground_truth=False)

@@ -264,8 +264,6 @@ def _run_sparse(inp: _Inputs, config, report: InputReport, progress: Progress | 
         if progress is not None and i % 50 == 0:
             progress(i / max(n_cycles, 1))
     out = slam.finish()
-    if live is not None:
-        live.finish(out)
     if progress is not None:
         progress(1.0)
     span = (rays.stamps_ns[-1] - rays.stamps_ns[0]) * 1e-9 if len(rays) else 0.0
@@ -336,8 +334,6 @@ def _run_dense(inp: _Inputs, config, report: InputReport, progress: Progress | N
         raise SlamError(f"{inp.source}: no LIDAR ray hit anything within the z band and range limits")
     out = slam.finish()
     processing += time.perf_counter() - t_c
-    if live is not None:
-        live.finish(out)
     if progress is not None:
         progress(1.0)
     span = (last_ns - first_ns) * 1e-9 if first_ns is not None else 0.0
@@ -441,6 +437,8 @@ def run_slam(
         if live_view is not None:
             live_view.abort()
         raise
+    if live_view is not None:
+        live_view.finish(out)
     nodes = out.nodes
     low = float(np.mean([n.low_quality for n in nodes]))
     deg = float(np.mean([n.degenerate for n in nodes]))

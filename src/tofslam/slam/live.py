@@ -45,6 +45,12 @@ def _import_rerun():
     return rr
 
 
+def _occupied_cells(prob: np.ndarray, origin_xy: np.ndarray, resolution_m: float) -> np.ndarray:
+    """(K, 2) centres of the cells above :data:`OCCUPIED` (grid convention of :mod:`tofslam.slam.grid`)."""
+    r, c = np.nonzero(prob > OCCUPIED)
+    return origin_xy + (np.column_stack([c, r]) + 0.5) * resolution_m
+
+
 def check_live_target(target: str) -> None:
     """Raise a one-line SlamError for a target that is neither spawn, a .rrd path nor a rerun URL."""
     if target == "spawn" or target.startswith(("rerun://", "rerun+http://", "rerun+https://")):
@@ -100,7 +106,7 @@ class RerunLive:
 
     def on_node(self, slam: Slam2D, node: Node) -> None:
         """Log one new node (its scan, pose, quality) and, when due, the trajectory and submap."""
-        from tofslam.slam.local_builder import transform_xy
+        from tofslam.slam.local_builder import compose, inverse, transform_xy
 
         rr = self.rr
         self._time(node.stamp_ns)
@@ -123,28 +129,16 @@ class RerunLive:
             self.rec.log("map/trajectory", rr.LineStrips2D([xy], radii=0.02, colors=[230, 150, 40]))
         if node.index % self.submap_every == 0 and slam.local.active:
             sm = slam.local.active[-1]
-            self.rec.log("map/submap", rr.Points2D(self._occupied(sm.grid, graph.submap_global.get(sm.index), sm.origin_pose),
-                                                   radii=sm.grid.resolution_m / 2, colors=[90, 90, 90]))
-
-    @staticmethod
-    def _occupied(grid, submap_global, origin_pose) -> np.ndarray:
-        """(K, 2) global centres of the grid's occupied cells."""
-        from tofslam.slam.local_builder import compose, inverse, transform_xy
-
-        r, c = np.nonzero(grid.prob > OCCUPIED)
-        local = grid.origin_xy + (np.column_stack([c, r]) + 0.5) * grid.resolution_m
-        if submap_global is None:
-            return local
-        return transform_xy(compose(submap_global, inverse(origin_pose)), local)
+            local = _occupied_cells(sm.grid.prob, sm.grid.origin_xy, sm.grid.resolution_m)
+            cells = transform_xy(compose(graph.submap_global[sm.index], inverse(sm.origin_pose)), local)
+            self.rec.log("map/submap", rr.Points2D(cells, radii=sm.grid.resolution_m / 2, colors=[90, 90, 90]))
 
     def finish(self, out: SlamOutput) -> None:
         """Log the optimized trajectory and the final map, then flush the stream."""
         rr = self.rr
         if out.nodes:
             self._time(out.nodes[-1].stamp_ns)
-        prob = np.nan_to_num(out.map_probability, nan=0.0)
-        r, c = np.nonzero(prob > OCCUPIED)
-        cells = out.map_origin_xy + (np.column_stack([c, r]) + 0.5) * out.map_resolution_m
+        cells = _occupied_cells(np.nan_to_num(out.map_probability, nan=0.0), out.map_origin_xy, out.map_resolution_m)
         self.rec.log("map/final/cells", rr.Points2D(cells, radii=out.map_resolution_m / 2, colors=[20, 20, 20]))
         self.rec.log("map/final/trajectory", rr.LineStrips2D([out.poses_xy_yaw[:, :2]], radii=0.02, colors=[200, 40, 40]))
         self.rec.flush()

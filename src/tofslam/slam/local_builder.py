@@ -4,8 +4,9 @@ Default (``imu.estimator: ins``): the error-state inertial navigator of :mod:`to
 carries the full state; every ray is levelled and motion-compensated with the navigator's pose
 at its own time; each matched scan is a measurement of (x, y, yaw) with the matcher's
 covariance, and the node takes the navigator's posterior. Measured (study thesis-2d): rows not
-lost 7 -> 16 of 17, 8 x 3x3 220 ms 2.75 m 98 cm (lost) -> 35 cm; with the later 5 cm grids and
-1 m no-target free space, 17 of 17 and 10.3 cm.
+lost 7 -> 16 of 17, 8 x 3x3 220 ms 2.75 m 98 cm (lost) -> 35 cm; with the later changes (5 cm
+grids, 1 m no-target free space, the mode-reach cut, unknown cells masked, viewpoint-limited loop
+closures) 17 of 17 and 6.7 cm.
 
 The alternative ``complementary`` estimator, kept for comparison, is described below.
 
