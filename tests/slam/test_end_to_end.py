@@ -123,6 +123,14 @@ def test_layout_beside_the_recording_sets_the_mode_reach_cut(flight, tmp_path):
     assert "valid readings at or beyond the mode's reach (2.50 m, layout.yaml) count as no target" in log
     # The cut reaches the scans: no hit at 2.5 m or more (the flight's sensors range to 2.75 m).
     assert longest_hit(cut) < 2.5 < longest_hit(run_slam(flight))
+    # The thesis reading model is exact up to its max range: with its emulation settings beside
+    # the recording nothing is cut; another stage's config.yaml changes nothing.
+    (rec / "config.yaml").write_text("layout: ring:8\nmodel: thesis\nmax_range_m: 2.75\n")
+    kept = run_slam(rec, out_dir=tmp_path / "run-thesis", evaluate_ground_truth=False)
+    assert "exact up to their max range" in (tmp_path / "run-thesis" / "log.txt").read_text()
+    assert longest_hit(kept) > 2.5
+    (rec / "config.yaml").write_text("world: thesis-a\n")
+    assert longest_hit(run_slam(rec, evaluate_ground_truth=False)) < 2.5
     # A layout that does not load is reported and not used; the run goes on.
     (rec / "layout.yaml").write_text("sensors: 3\n")
     run_slam(rec, out_dir=tmp_path / "run2", evaluate_ground_truth=False)

@@ -162,6 +162,23 @@ class _Inputs:
             report.warn(f"{path}: not used ({exc})")
             return None
 
+    def reading_model(self) -> str | None:
+        """The zone reading model of the emulation that wrote the recording (its ``config.yaml``),
+        or None (no emulation settings beside it: real hardware, a bare bag, a synthetic flight)."""
+        if self.folder is None:
+            return None
+        path = Path(self.folder) / "config.yaml"
+        if not path.is_file():
+            return None
+        from tofslam.config import load_yaml_model
+        from tofslam.emulate import EmulateConfig
+        from tofslam.errors import TofslamError
+
+        try:
+            return load_yaml_model(EmulateConfig, path).model
+        except TofslamError:  # another stage's config.yaml (a simulated flight's): not an emulation
+            return None
+
     def ground_truth(self) -> Trajectory | None:
         return self.rec.ground_truth if self.synthetic else self.rec.ground_truth()
 
@@ -234,7 +251,12 @@ def _run_sparse(inp: _Inputs, config, report: InputReport, progress: Progress | 
     sensor_limits = None
     if cfg.filter.cut_at_mode_reach:
         layout = inp.layout(report)
-        if layout is not None:
+        model = inp.reading_model()
+        if model == "thesis":
+            # The thesis's reading model is exact up to the max distance: nothing to cut.
+            report.lines.append("readings emulated with the thesis model (config.yaml beside the recording): exact up to "
+                                "their max range, so readings beyond the mode's reach are kept as hits")
+        elif layout is not None:
             sensor_limits = mode_reaches(layout)
             text = ", ".join(f"{v:.2f} m" for v in sorted(set(sensor_limits.values())))
             report.lines.append(f"valid readings at or beyond the mode's reach ({text}, layout.yaml) count as no target")

@@ -36,7 +36,8 @@ class RangeFilterConfig(StrictModel):
         True,
         description="valid readings at or beyond a sensor's mode reach (from the layout.yaml beside the recording) count "
                     "as no target: the VL53L1X compresses them toward the reach (thesis 4.1.2: 2.75 m at a true 3 m). "
-                    "Measured on thesis-2d-physical: 9 -> 13 of 17 rows tracked",
+                    "Measured on thesis-2d-physical: 9 -> 13 of 17 rows tracked. Not applied to recordings emulated with the "
+                    "thesis reading model (its config.yaml beside them), which is exact up to its max range",
     )
     free_space_reach_m: float | None = Field(
         1.0, gt=0.0,
