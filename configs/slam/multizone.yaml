@@ -66,6 +66,7 @@ matcher:
   low_score: 0.45
   max_unmapped_share: 0.5
   max_innovation_chi2: 13.8
+  wall_window_cells: 2
   skip_unknown: true
   position_sigma_m: 0.03
   yaw_sigma_deg: 0.5

@@ -116,3 +116,52 @@ def test_points_past_a_walls_observed_end_do_not_pull_the_match_back():
     # The masked points still count as misfits: same points, so the residual scale sees them.
     assert masked.n_points == pulled.n_points == len(pts)
     assert masked.points_cost > 0.25 * len(xs[xs > 0.05]) / len(pts) * 0.9
+
+
+def test_pull_along_a_straight_wall_is_scaled_down_at_its_half_seen_end():
+    # The wall along y = 1.025 is well observed for x in [-2, 0] and seen once for x in [0, 0.6]:
+    # every cell on it is known, but the new stretch is less certain, so the smooth grid slopes
+    # along the wall there. The true pose is (0, 0, 0).
+    g = ProbabilityGrid(0.05, np.array([0.0, 0.0]), 4.0, 0.62, 0.4, 0.1, 0.9, 0.5, 0.1)
+
+    def see(x0, x1, times):
+        x = np.arange(x0, x1, 0.01)
+        for _ in range(times):
+            g.insert(np.column_stack([x - 0.5, np.full_like(x, -0.5)]), np.column_stack([x, np.full_like(x, 1.025)]),
+                     np.ones(len(x), bool), 0.6)
+
+    see(-2.0, 0.0, 5)
+    see(0.0, 0.6, 1)
+    xs = np.arange(-1.0, 0.6, 0.02)
+    pts = np.column_stack([xs, np.full_like(xs, 1.025)])
+
+    def match(start, window, w_t):
+        start = np.asarray(start, float)
+        return match_least_squares(g.match, g.origin_xy, g.resolution_m, g.unknown_prob, pts, start, start, 1.0, w_t,
+                                   20.0, known=g.known, wall_window=window)
+
+    # From the true pose: the slope pulls the scan back toward the certain part; without it, it stays.
+    pulled, kept = match([0, 0, 0], 0, 0.75), match([0, 0, 0], 2, 0.75)
+    assert pulled.pose[0] < -0.005
+    assert abs(kept.pose[0]) < 0.001
+    # The scan says nothing along a straight wall: the slope claimed more there than across it.
+    assert pulled.information[0, 0] > 10 * pulled.information[1, 1]
+    assert kept.information[0, 0] < 0.01 * kept.information[1, 1]
+    # Started 3 cm off the wall, on its free side, with no prior: the slope slides the scan 8 cm
+    # along the wall; with the pull along it scaled down, only the across error is corrected.
+    slid = match([0, -0.03, 0], 0, 0.0)
+    across = match([0, -0.03, 0], 2, 0.0)
+    assert slid.pose[0] > 0.05
+    assert abs(across.pose[0]) < 0.002 and abs(across.pose[1]) < 0.006
+
+
+@pytest.mark.parametrize("offset", [(0.04, -0.03, 0.03), (-0.05, 0.0, -0.04)])
+def test_room_offsets_are_recovered_with_the_wall_projection(room, offset):
+    # Corners and crossing walls keep both directions: the planted offsets still come out.
+    w, g = room
+    true = np.array([0.1, 0.1, 0.1])
+    start = true + np.array(offset)
+    res = match_least_squares(g.match, g.origin_xy, g.resolution_m, g.unknown_prob, _scan(w, true), start, start, 1.0,
+                              0.0, 0.0, wall_window=2)
+    assert np.hypot(*(res.pose[:2] - true[:2])) < 0.012
+    assert abs(res.pose[2] - true[2]) < math.radians(0.5)

@@ -203,6 +203,11 @@ class MatcherConfig(StrictModel):
     max_innovation_chi2: float = Field(
         13.8, gt=0.0, description="a match farther from the IMU prediction than this chi^2 (2 dof; 13.8 = 0.1 %) is flagged"
     )
+    wall_window_cells: int = Field(
+        2, ge=0, le=5,
+        description="cells either side of each point over which the local wall direction is found; the matcher's pull "
+                    "along a straight wall is scaled down (kept at corners). 0 = off",
+    )
     skip_unknown: bool = Field(
         True,
         description="points in never-observed cells get no gradient (their misfit still counts in the residual scale). "

@@ -487,7 +487,7 @@ class LocalTrajectoryBuilder:
             res = match_least_squares(
                 g.match, g.origin_xy, g.resolution_m, g.unknown_prob, pts, init, pred,
                 m.occupied_space_weight, m.translation_weight, m.rotation_weight, m.max_iterations,
-                free_pts, m.free_space_weight, g.known if m.skip_unknown else None,
+                free_pts, m.free_space_weight, g.known if m.skip_unknown else None, m.wall_window_cells,
             )
             deg = analyse_degeneracy(res.information, m.degeneracy_ratio)
             match_cov = res.translation_covariance(m.position_sigma_m, cfg.pose_graph.degenerate_sigma_m)

@@ -75,7 +75,77 @@ def bicubic(prob, gx, gy, unknown):
 
 
 @nb.njit(cache=True)
-def _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, with_priors):
+def _along_wall_projection(prob, gx, gy, unknown, k, dgx, dgy):
+    """The gradient (dgx, dgy) with its component along the local wall scaled down.
+
+    The wall is found from the occupied excess ``max(0, P - unknown)`` of the (2k+1)^2 cells
+    around (gx, gy), grid units: their weighted second moments give the wall's tangent (major
+    axis) and normal. The normal component is kept; the tangential one is scaled by
+    lambda_min / lambda_max (1 at a corner or a blob, near 0 on a straight wall). At the mapped
+    end of a half-seen wall the smooth grid falls off along the wall, and that tangential pull
+    drags a scan that extends the wall back against the motion (point-to-line ICP, which only
+    measures the distance along the normal, has no such pull).
+    """
+    h, w = prob.shape
+    r0 = int(math.floor(gy))
+    c0 = int(math.floor(gx))
+    sw = 0.0
+    sx = 0.0
+    sy = 0.0
+    sxx = 0.0
+    syy = 0.0
+    sxy = 0.0
+    for dr in range(-k, k + 1):
+        rr = r0 + dr
+        if rr < 0 or rr >= h:
+            continue
+        for dc in range(-k, k + 1):
+            cc = c0 + dc
+            if cc < 0 or cc >= w:
+                continue
+            wgt = prob[rr, cc] - unknown
+            if wgt <= 0.0:
+                continue
+            x = float(dc)
+            y = float(dr)
+            sw += wgt
+            sx += wgt * x
+            sy += wgt * y
+            sxx += wgt * x * x
+            syy += wgt * y * y
+            sxy += wgt * x * y
+    if sw <= 1e-9:
+        return dgx, dgy
+    mx = sx / sw
+    my = sy / sw
+    cxx = sxx / sw - mx * mx
+    cyy = syy / sw - my * my
+    cxy = sxy / sw - mx * my
+    tr = 0.5 * (cxx + cyy)
+    dif = math.sqrt(max(0.25 * (cxx - cyy) ** 2 + cxy * cxy, 0.0))
+    lmax = tr + dif
+    lmin = max(tr - dif, 0.0)
+    if lmax <= 1e-9:
+        return dgx, dgy
+    # Tangent: the eigenvector of lmax.
+    if abs(cxy) > 1e-12:
+        tx = lmax - cyy
+        ty = cxy
+    elif cxx >= cyy:
+        tx = 1.0
+        ty = 0.0
+    else:
+        tx = 0.0
+        ty = 1.0
+    nrm = math.sqrt(tx * tx + ty * ty)
+    tx /= nrm
+    ty /= nrm
+    along = (dgx * tx + dgy * ty) * (1.0 - lmin / lmax)
+    return dgx - along * tx, dgy - along * ty
+
+
+@nb.njit(cache=True)
+def _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, with_priors, wall_k):
     n = pts.shape[0]
     s = w_occ / math.sqrt(max(n, 1))
     cs = math.cos(pose[2])
@@ -101,6 +171,8 @@ def _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_fre
                 cost += (s * (1.0 - unknown)) ** 2
                 continue
         val, dgx, dgy = bicubic(prob, gx, gy, unknown)
+        if wall_k > 0:
+            dgx, dgy = _along_wall_projection(prob, gx, gy, unknown, wall_k, dgx, dgy)
         score += val
         r_i = s * (1.0 - val)
         jx = -s * dgx / res
@@ -148,9 +220,9 @@ def _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_fre
 
 
 @nb.njit(cache=True)
-def _lm_solve(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, initial, prior, w_occ, w_t, w_r, max_iterations):
+def _lm_solve(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, initial, prior, w_occ, w_t, w_r, max_iterations, wall_k):
     pose = initial.copy()
-    cost, H, g, score = _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, True)
+    cost, H, g, score = _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, True, wall_k)
     lam = 1e-3
     for _ in range(max_iterations):
         A = H.copy()
@@ -159,7 +231,7 @@ def _lm_solve(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, initial,
         step = -np.linalg.solve(A, g)
         cand = pose + step
         c_cost, c_H, c_g, c_score = _cost_and_normal_eqs(
-            prob, known, ox, oy, res, unknown, pts, free_pts, w_free, cand, prior, w_occ, w_t, w_r, True
+            prob, known, ox, oy, res, unknown, pts, free_pts, w_free, cand, prior, w_occ, w_t, w_r, True, wall_k
         )
         if c_cost < cost:
             pose = cand
@@ -174,7 +246,7 @@ def _lm_solve(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, initial,
             lam *= 10.0
             if lam > 1e6:
                 break
-    cost_pts, H_pts, _, score = _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, False)
+    cost_pts, H_pts, _, score = _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, False, wall_k)
     return pose, cost, H_pts, score, cost_pts
 
 
@@ -242,6 +314,7 @@ def match_least_squares(
     free_points_xy: np.ndarray | None = None,
     free_space_weight: float = 0.0,
     known: np.ndarray | None = None,
+    wall_window: int = 0,
 ) -> MatchResult:
     """Refine a scan pose on the smooth grid (see module docstring).
 
@@ -257,6 +330,8 @@ def match_least_squares(
         free_space_weight: 0 = free space ignored (Cartographer's matcher).
         known: (H, W) uint8, 1 where the grid was observed; points in never-observed cells then
             get no gradient, only their misfit ``(1 - unknown_prob)`` in the cost (None = off).
+        wall_window: cells either side of a point over which the local wall is found; the
+            gradient's component along it is scaled down (:func:`_along_wall_projection`); 0 = off.
     """
     pts = np.ascontiguousarray(points_xy, np.float64)
     free = np.zeros((0, 2)) if free_points_xy is None or free_space_weight <= 0 else free_points_xy
@@ -266,7 +341,7 @@ def match_least_squares(
         grid_prob, kn, float(origin_xy[0]), float(origin_xy[1]), float(resolution_m), float(unknown_prob),
         pts, free, float(free_space_weight), np.asarray(initial_pose, np.float64),
         np.asarray(prior_pose, np.float64), float(occupied_space_weight), float(translation_weight),
-        float(rotation_weight), int(max_iterations),
+        float(rotation_weight), int(max_iterations), int(wall_window),
     )
     return MatchResult(pose, float(score), H, float(cost), float(cost_pts), len(pts))
 

@@ -159,7 +159,7 @@ class PoseGraph:
         refined = match_least_squares(
             sm.grid.match, sm.grid.origin_xy - sm.origin_pose[:2], sm.grid.resolution_m, sm.grid.unknown_prob,
             pts, found.pose, found.pose, m.occupied_space_weight, m.translation_weight, m.rotation_weight,
-            m.max_iterations, known=sm.grid.known if m.skip_unknown else None,
+            m.max_iterations, known=sm.grid.known if m.skip_unknown else None, wall_window=m.wall_window_cells,
         )
         rel = refined.pose.copy()
         rel[2] = wrap_angle(rel[2])
