@@ -30,6 +30,7 @@ imu:
   accel_noise_density_m_s2_sqrt_hz: 0.002
   accel_bias_walk_m_s3_sqrt_hz: 0.0004
   use_message_covariance: true
+  level_window_s: 1.0
   initial_tilt_sigma_deg: 1.0
   initial_gyro_bias_sigma_rad_s: 0.005
   gap_accel_sigma_mps2: 2.0

@@ -104,3 +104,29 @@ def test_imu_gap_inflates_the_velocity_uncertainty():
     assert nav.gaps and nav.gap_overlaps(T0 + 1_200_000_000, T0 + 1_300_000_000)
     # 2 m/s^2 of unknown acceleration over 0.5 s: at least 1 m/s more velocity sigma (added in quadrature).
     assert nav.P[3, 3] - ref.P[3, 3] > 0.9 * (2.0 * 0.5) ** 2
+
+
+def test_levelling_turns_the_samples_back_with_the_gyro():
+    # A hovering drone rocks in roll, 0.5 deg at 1.5 Hz, starting level: its specific force is
+    # gravity seen from the rocking body. The plain mean over the first second gives the mean roll
+    # (0.5 * 2 / (3 pi) = 0.106 deg); turned back with the gyro it gives the first sample's, and a
+    # 0.1 deg tilt would leak 1.7 cm/s^2 of gravity: 14 cm in 4 s.
+    from tofslam.slam.ins import _level_quaternion
+
+    t = np.arange(0.0, 5.0, 1.0 / 200.0)
+    amp, w = math.radians(0.5), 2 * math.pi * 1.5
+    roll = amp * np.sin(w * t)
+    gyro = np.zeros((len(t), 3))
+    gyro[:, 0] = amp * w * np.cos(w * t)
+    acc = np.column_stack([np.zeros_like(t), G * np.sin(roll), G * np.cos(roll)])  # R_x(roll)^T (0, 0, g)
+
+    def roll_of(q):
+        w0, x0, y0, z0 = q
+        return math.atan2(2 * (w0 * x0 + y0 * z0), 1 - 2 * (x0 * x0 + y0 * y0))
+
+    n = 200
+    assert abs(math.degrees(roll_of(_level_quaternion(acc[:n])))) > 0.09
+    assert abs(math.degrees(roll_of(_level_quaternion(acc[:n], gyro[:n], t[:n])))) < 0.005
+    nav = InertialNavigator(_ns(t), gyro, acc, NOISE, max_gap_s=0.1, level_window_s=1.0)
+    nav.advance_to(T0 + 4_000_000_000)
+    assert np.hypot(*nav.position[:2]) < 0.01

@@ -209,7 +209,8 @@ def _navigator(imu, cfg: SlamConfig, report: InputReport) -> InertialNavigator:
         initial_accel_bias_sigma=c.initial_accel_bias_sigma_mps2, gap_accel_sigma=c.gap_accel_sigma_mps2,
         gap_rate_sigma=c.gap_rate_sigma_rad_s, vertical_velocity_sigma=c.vertical_velocity_sigma_mps,
     )
-    return InertialNavigator(imu.stamps_ns, imu.angular_velocity_xyz, imu.linear_acceleration_xyz, noise, c.max_gap_s)
+    return InertialNavigator(imu.stamps_ns, imu.angular_velocity_xyz, imu.linear_acceleration_xyz, noise, c.max_gap_s,
+                             c.level_window_s)
 
 
 def _attitude(imu, cfg: SlamConfig, report: InputReport):

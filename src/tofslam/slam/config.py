@@ -113,6 +113,12 @@ class ImuConfig(StrictModel):
     use_message_covariance: bool = Field(
         True, description="ins: take the white-noise densities from the IMU messages' covariance when it is not zero"
     )
+    level_window_s: float = Field(
+        1.0, gt=0.0,
+        description="ins: the initial roll/pitch come from the mean specific force over this first stretch, each sample "
+                    "turned back to the first with the gyro; right while the drone's velocity changes little in it (at "
+                    "rest or hovering; a change of dv m/s tilts it by dv / (g * window) rad)",
+    )
     initial_tilt_sigma_deg: float = Field(1.0, gt=0.0, description="ins: roll/pitch uncertainty after levelling")
     initial_gyro_bias_sigma_rad_s: float = Field(0.005, gt=0.0, description="ins: initial gyro bias uncertainty")
     gap_accel_sigma_mps2: float = Field(2.0, ge=0.0, description="ins: unknown acceleration assumed across an IMU gap")

@@ -161,9 +161,29 @@ def _propagate(x, P, t_cur, t_to, k_next, t_s, gyro, accel, q_noise, max_gap_s, 
     return k_next
 
 
-def _level_quaternion(accel: np.ndarray) -> np.ndarray:
-    """Roll/pitch (yaw 0) quaternion wxyz that maps the mean specific force of ``accel`` to +z."""
-    f0 = accel.mean(axis=0)
+def _level_quaternion(accel: np.ndarray, gyro: np.ndarray | None = None, t_s: np.ndarray | None = None) -> np.ndarray:
+    """Roll/pitch (yaw 0) quaternion wxyz of the first sample: the mean specific force of ``accel``,
+    each sample first turned into the first sample's body frame with the gyro (when given), maps to +z.
+
+    A hovering drone rocks by a few tenths of a degree; without the gyro the mean gives the
+    window's mean attitude instead of the first sample's (thesis-a: 0.25 deg off, which in a
+    corridor becomes 17 cm of drift in 4 s). With it, the error left is the mean acceleration over
+    the window divided by g.
+    """
+    f = np.asarray(accel, np.float64)
+    if gyro is not None and t_s is not None and len(f) > 1:
+        turned = np.empty_like(f)
+        turned[0] = f[0]
+        Rk = np.eye(3)  # body at sample k -> body at sample 0
+        for k in range(1, len(f)):
+            phi = 0.5 * (gyro[k - 1] + gyro[k]) * (t_s[k] - t_s[k - 1])
+            a = float(np.linalg.norm(phi))
+            K = np.array([[0.0, -phi[2], phi[1]], [phi[2], 0.0, -phi[0]], [-phi[1], phi[0], 0.0]])
+            if a > 1e-12:
+                Rk = Rk @ (np.eye(3) + math.sin(a) / a * K + (1.0 - math.cos(a)) / a**2 * (K @ K))
+            turned[k] = Rk @ f[k]
+        f = turned
+    f0 = f.mean(axis=0)
     nf = float(np.linalg.norm(f0))
     if nf < 1e-6:
         return np.array([1.0, 0.0, 0.0, 0.0])
@@ -189,7 +209,8 @@ class InertialNavigator:
         gyro: (M, 3) rad/s; accel: (M, 3) m/s^2 specific force, body frame.
         noise: the noise model.
         max_gap_s: consecutive samples farther apart are a gap (logged, inflated noise).
-        level_window_s: the initial roll/pitch come from the mean specific force over this window.
+        level_window_s: the initial roll/pitch come from the mean specific force over this window
+            (gyro-compensated, :func:`_level_quaternion`).
     """
 
     def __init__(self, stamps_ns: np.ndarray, gyro: np.ndarray, accel: np.ndarray, noise: InsNoise,
@@ -207,7 +228,7 @@ class InertialNavigator:
                              noise.accel_bias_walk**2, noise.gap_accel_sigma, noise.gap_rate_sigma])
         n0 = max(2, int(np.searchsorted(self.t_s, level_window_s)))
         x = np.zeros(16)
-        x[0:4] = _level_quaternion(self.accel[:n0])
+        x[0:4] = _level_quaternion(self.accel[:n0], self.gyro[:n0], self.t_s[:n0])
         self.x = x
         P = np.zeros((15, 15))
         P[0:3, 0:3] = np.eye(3) * 1e-8
