@@ -63,7 +63,7 @@ matcher:
   translation_weight: 2.0
   rotation_weight: 20.0
   max_iterations: 20
-  degeneracy_ratio: 0.2
+  degeneracy_ratio: 0.1
   low_score: 0.45
   max_unmapped_share: 0.5
   max_innovation_chi2: 13.8

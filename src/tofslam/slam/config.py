@@ -200,7 +200,11 @@ class MatcherConfig(StrictModel):
     rotation_weight: float = Field(20.0, ge=0.0, description="pull toward the IMU-predicted yaw, per radian")
     max_iterations: int = Field(20, ge=1)
     degeneracy_ratio: float = Field(
-        0.2, ge=0.0, lt=1.0, description="min/max eigenvalue of the translation information below which a direction is degenerate"
+        0.1, ge=0.0, lt=1.0,
+        description="min/max eigenvalue of the translation information below which a direction is degenerate. With the "
+                    "pull along walls scaled down (wall_window_cells) a corridor's information is honest and 0.2 flagged "
+                    "too much: 0.2 / 0.1 / 0.05 measured 258 / 202 / 196 cm summed over thesis-2d and 953 / 857 / 863 over "
+                    "thesis-2d-physical",
     )
     low_score: float = Field(0.45, ge=0.0, le=1.0, description="a match scoring below this marks a low-quality node")
     max_unmapped_share: float = Field(
@@ -338,7 +342,8 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         # A LIDAR sweep sees the whole horizon, so few of its points sit past a wall's observed end;
         # the gradient of unknown cells next to voxelised walls helps it (thesis-a dense row: 8.1 cm
         # with matcher.skip_unknown, 6.4 cm without).
-        "matcher": {"translation_weight": 1.0, "rotation_weight": 10.0, "low_score": 0.5, "skip_unknown": False},
+        "matcher": {"translation_weight": 1.0, "rotation_weight": 10.0, "low_score": 0.5, "skip_unknown": False,
+                    "degeneracy_ratio": 0.2},
         "loop_closure": {"min_score": 0.65, "optimize_every_n_nodes": 90},
     },
     "sparse": {
