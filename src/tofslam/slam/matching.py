@@ -75,16 +75,16 @@ def bicubic(prob, gx, gy, unknown):
 
 
 @nb.njit(cache=True)
-def _along_wall_projection(prob, gx, gy, unknown, k, dgx, dgy):
-    """The gradient (dgx, dgy) with its component along the local wall scaled down.
+def _wall_tangent(prob, gx, gy, unknown, k):
+    """Local wall direction at (gx, gy) (grid units): (tx, ty, damp), or damp = 0 where there is none.
 
     The wall is found from the occupied excess ``max(0, P - unknown)`` of the (2k+1)^2 cells
-    around (gx, gy), grid units: their weighted second moments give the wall's tangent (major
-    axis) and normal. The normal component is kept; the tangential one is scaled by
-    lambda_min / lambda_max (1 at a corner or a blob, near 0 on a straight wall). At the mapped
-    end of a half-seen wall the smooth grid falls off along the wall, and that tangential pull
-    drags a scan that extends the wall back against the motion (point-to-line ICP, which only
-    measures the distance along the normal, has no such pull).
+    around the point: their weighted second moments give its tangent (major axis). A gradient's
+    component along the tangent is then scaled by ``1 - damp`` with damp = 1 - lambda_min /
+    lambda_max (near 1 on a straight wall, 0 at a corner or a blob). At the mapped end of a
+    half-seen wall the smooth grid falls off along the wall, and that tangential pull drags a scan
+    that extends the wall back against the motion; point-to-line ICP, which only measures the
+    distance along the normal, has no such pull.
     """
     h, w = prob.shape
     r0 = int(math.floor(gy))
@@ -115,7 +115,7 @@ def _along_wall_projection(prob, gx, gy, unknown, k, dgx, dgy):
             syy += wgt * y * y
             sxy += wgt * x * y
     if sw <= 1e-9:
-        return dgx, dgy
+        return 1.0, 0.0, 0.0
     mx = sx / sw
     my = sy / sw
     cxx = sxx / sw - mx * mx
@@ -126,9 +126,8 @@ def _along_wall_projection(prob, gx, gy, unknown, k, dgx, dgy):
     lmax = tr + dif
     lmin = max(tr - dif, 0.0)
     if lmax <= 1e-9:
-        return dgx, dgy
-    # Tangent: the eigenvector of lmax.
-    if abs(cxy) > 1e-12:
+        return 1.0, 0.0, 0.0
+    if abs(cxy) > 1e-12:  # the eigenvector of lmax
         tx = lmax - cyy
         ty = cxy
     elif cxx >= cyy:
@@ -138,14 +137,30 @@ def _along_wall_projection(prob, gx, gy, unknown, k, dgx, dgy):
         tx = 0.0
         ty = 1.0
     nrm = math.sqrt(tx * tx + ty * ty)
-    tx /= nrm
-    ty /= nrm
-    along = (dgx * tx + dgy * ty) * (1.0 - lmin / lmax)
-    return dgx - along * tx, dgy - along * ty
+    return tx / nrm, ty / nrm, 1.0 - lmin / lmax
 
 
 @nb.njit(cache=True)
-def _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, with_priors, wall_k):
+def _wall_tangents(prob, ox, oy, res, unknown, pts, pose, k):
+    """(N, 3) :func:`_wall_tangent` of each point at ``pose`` (k = 0: an empty array, no projection)."""
+    if k <= 0:
+        return np.zeros((0, 3))
+    n = pts.shape[0]
+    out = np.zeros((n, 3))
+    cs = math.cos(pose[2])
+    sn = math.sin(pose[2])
+    for i in range(n):
+        qx = cs * pts[i, 0] - sn * pts[i, 1] + pose[0]
+        qy = sn * pts[i, 0] + cs * pts[i, 1] + pose[1]
+        tx, ty, damp = _wall_tangent(prob, (qx - ox) / res, (qy - oy) / res, unknown, k)
+        out[i, 0] = tx
+        out[i, 1] = ty
+        out[i, 2] = damp
+    return out
+
+
+@nb.njit(cache=True)
+def _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, with_priors, walls):
     n = pts.shape[0]
     s = w_occ / math.sqrt(max(n, 1))
     cs = math.cos(pose[2])
@@ -171,8 +186,10 @@ def _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_fre
                 cost += (s * (1.0 - unknown)) ** 2
                 continue
         val, dgx, dgy = bicubic(prob, gx, gy, unknown)
-        if wall_k > 0:
-            dgx, dgy = _along_wall_projection(prob, gx, gy, unknown, wall_k, dgx, dgy)
+        if walls.shape[0] > 0:
+            along = (dgx * walls[i, 0] + dgy * walls[i, 1]) * walls[i, 2]
+            dgx -= along * walls[i, 0]
+            dgy -= along * walls[i, 1]
         score += val
         r_i = s * (1.0 - val)
         jx = -s * dgx / res
@@ -222,7 +239,10 @@ def _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_fre
 @nb.njit(cache=True)
 def _lm_solve(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, initial, prior, w_occ, w_t, w_r, max_iterations, wall_k):
     pose = initial.copy()
-    cost, H, g, score = _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, True, wall_k)
+    # The walls' directions are taken once, at the start: a match moves the points by centimetres,
+    # and fixed directions make each iteration a plain point-to-line least-squares step.
+    walls = _wall_tangents(prob, ox, oy, res, unknown, pts, pose, wall_k)
+    cost, H, g, score = _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, True, walls)
     lam = 1e-3
     for _ in range(max_iterations):
         A = H.copy()
@@ -231,7 +251,7 @@ def _lm_solve(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, initial,
         step = -np.linalg.solve(A, g)
         cand = pose + step
         c_cost, c_H, c_g, c_score = _cost_and_normal_eqs(
-            prob, known, ox, oy, res, unknown, pts, free_pts, w_free, cand, prior, w_occ, w_t, w_r, True, wall_k
+            prob, known, ox, oy, res, unknown, pts, free_pts, w_free, cand, prior, w_occ, w_t, w_r, True, walls
         )
         if c_cost < cost:
             pose = cand
@@ -246,7 +266,7 @@ def _lm_solve(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, initial,
             lam *= 10.0
             if lam > 1e6:
                 break
-    cost_pts, H_pts, _, score = _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, False, wall_k)
+    cost_pts, H_pts, _, score = _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, False, walls)
     return pose, cost, H_pts, score, cost_pts
 
 
@@ -331,7 +351,7 @@ def match_least_squares(
         known: (H, W) uint8, 1 where the grid was observed; points in never-observed cells then
             get no gradient, only their misfit ``(1 - unknown_prob)`` in the cost (None = off).
         wall_window: cells either side of a point over which the local wall is found; the
-            gradient's component along it is scaled down (:func:`_along_wall_projection`); 0 = off.
+            gradient's component along it is scaled down (:func:`_wall_tangent`); 0 = off.
     """
     pts = np.ascontiguousarray(points_xy, np.float64)
     free = np.zeros((0, 2)) if free_points_xy is None or free_space_weight <= 0 else free_points_xy
