@@ -165,3 +165,33 @@ def test_room_offsets_are_recovered_with_the_wall_projection(room, offset):
                               0.0, 0.0, wall_window=2)
     assert np.hypot(*(res.pose[:2] - true[:2])) < 0.012
     assert abs(res.pose[2] - true[2]) < math.radians(0.5)
+
+
+def test_a_wall_end_seen_free_keeps_its_pull_along_the_wall():
+    # A wall along y = 1.025 for x in [-2, 0]. Seen end: the line beyond x = 0 was observed as
+    # free (a door opening, by rays across it), so the jamb fixes x and a scan started 6 cm off
+    # along the wall comes back. Unseen end: the same scan is not pulled along the wall.
+    def grid(end_seen):
+        g = ProbabilityGrid(0.05, np.array([0.0, 0.0]), 4.0, 0.62, 0.4, 0.1, 0.9, 0.5, 0.1)
+        x = np.arange(-2.0, 0.0, 0.01)
+        for _ in range(5):
+            g.insert(np.column_stack([x - 0.5, np.full_like(x, -0.5)]), np.column_stack([x, np.full_like(x, 1.025)]),
+                     np.ones(len(x), bool), 0.6)
+        if end_seen:
+            xf = np.arange(0.05, 1.2, 0.02)  # free rays crossing the opening, beyond the wall's line
+            for _ in range(3):
+                g.insert(np.column_stack([xf, np.full_like(xf, -0.5)]), np.column_stack([xf, np.full_like(xf, 1.6)]),
+                         np.zeros(len(xf), bool), 0.6)
+        return g
+
+    xs = np.arange(-1.5, 0.0, 0.02)
+    pts = np.column_stack([xs, np.full_like(xs, 1.025)])
+    start = np.array([0.06, 0.0, 0.0])
+
+    def match(g):
+        return match_least_squares(g.match, g.origin_xy, g.resolution_m, g.unknown_prob, pts, start, start, 1.0, 0.0,
+                                   20.0, known=g.known, wall_window=2).pose
+
+    seen, unseen = match(grid(True)), match(grid(False))
+    assert abs(seen[0]) < 0.02
+    assert abs(unseen[0] - start[0]) < 0.01

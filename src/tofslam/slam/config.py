@@ -216,7 +216,8 @@ class MatcherConfig(StrictModel):
     wall_window_cells: int = Field(
         2, ge=0, le=5,
         description="cells either side of each point over which the local wall direction is found; the matcher's pull "
-                    "along a straight wall is scaled down (kept at corners). 0 = off",
+                    "along a straight wall is scaled down (kept at corners, and at wall ends the grid saw as free, such "
+                    "as door jambs, when skip_unknown is on). 0 = off",
     )
     skip_unknown: bool = Field(
         True,

@@ -75,7 +75,7 @@ def bicubic(prob, gx, gy, unknown):
 
 
 @nb.njit(cache=True)
-def _wall_tangent(prob, gx, gy, unknown, k):
+def _wall_tangent(prob, known, gx, gy, unknown, k):
     """Local wall direction at (gx, gy) (grid units): (tx, ty, damp), or damp = 0 where there is none.
 
     The wall is found from the occupied excess ``max(0, P - unknown)`` of the (2k+1)^2 cells
@@ -85,6 +85,11 @@ def _wall_tangent(prob, gx, gy, unknown, k):
     half-seen wall the smooth grid falls off along the wall, and that tangential pull drags a scan
     that extends the wall back against the motion; point-to-line ICP, which only measures the
     distance along the normal, has no such pull.
+
+    With ``known`` (uint8, 1 where observed; empty = not used) the cells where the wall's line
+    leaves the occupied ones decide: observed free cells mean a real end (a door jamb, whose pull
+    along the wall is information and is kept), never-observed ones the end of the map; damp is
+    scaled by the never-observed share of those gap cells.
     """
     h, w = prob.shape
     r0 = int(math.floor(gy))
@@ -137,11 +142,30 @@ def _wall_tangent(prob, gx, gy, unknown, k):
         tx = 0.0
         ty = 1.0
     nrm = math.sqrt(tx * tx + ty * ty)
-    return tx / nrm, ty / nrm, 1.0 - lmin / lmax
+    tx /= nrm
+    ty /= nrm
+    damp = 1.0 - lmin / lmax
+    if known.shape[0] > 0:
+        # The line's cells up to 2 past the window that are not occupied: free or never observed.
+        gaps = 0
+        unseen = 0
+        for j in range(-(k + 2), k + 3):
+            cc = c0 + int(math.floor(mx + j * tx + 0.5))
+            rr = r0 + int(math.floor(my + j * ty + 0.5))
+            if rr < 0 or rr >= h or cc < 0 or cc >= w:
+                continue
+            if prob[rr, cc] > unknown:
+                continue
+            gaps += 1
+            if known[rr, cc] == 0:
+                unseen += 1
+        if gaps > 0:
+            damp *= unseen / gaps
+    return tx, ty, damp
 
 
 @nb.njit(cache=True)
-def _wall_tangents(prob, ox, oy, res, unknown, pts, pose, k):
+def _wall_tangents(prob, known, ox, oy, res, unknown, pts, pose, k):
     """(N, 3) :func:`_wall_tangent` of each point at ``pose`` (k = 0: an empty array, no projection)."""
     if k <= 0:
         return np.zeros((0, 3))
@@ -152,7 +176,7 @@ def _wall_tangents(prob, ox, oy, res, unknown, pts, pose, k):
     for i in range(n):
         qx = cs * pts[i, 0] - sn * pts[i, 1] + pose[0]
         qy = sn * pts[i, 0] + cs * pts[i, 1] + pose[1]
-        tx, ty, damp = _wall_tangent(prob, (qx - ox) / res, (qy - oy) / res, unknown, k)
+        tx, ty, damp = _wall_tangent(prob, known, (qx - ox) / res, (qy - oy) / res, unknown, k)
         out[i, 0] = tx
         out[i, 1] = ty
         out[i, 2] = damp
@@ -241,7 +265,7 @@ def _lm_solve(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, initial,
     pose = initial.copy()
     # The walls' directions are taken once, at the start: a match moves the points by centimetres,
     # and fixed directions make each iteration a plain point-to-line least-squares step.
-    walls = _wall_tangents(prob, ox, oy, res, unknown, pts, pose, wall_k)
+    walls = _wall_tangents(prob, known, ox, oy, res, unknown, pts, pose, wall_k)
     cost, H, g, score = _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, True, walls)
     lam = 1e-3
     for _ in range(max_iterations):
@@ -351,7 +375,8 @@ def match_least_squares(
         known: (H, W) uint8, 1 where the grid was observed; points in never-observed cells then
             get no gradient, only their misfit ``(1 - unknown_prob)`` in the cost (None = off).
         wall_window: cells either side of a point over which the local wall is found; the
-            gradient's component along it is scaled down (:func:`_wall_tangent`); 0 = off.
+            gradient's component along it is scaled down (:func:`_wall_tangent`), except at ends
+            the grid saw as free when ``known`` is given; 0 = off.
     """
     pts = np.ascontiguousarray(points_xy, np.float64)
     free = np.zeros((0, 2)) if free_points_xy is None or free_space_weight <= 0 else free_points_xy
