@@ -6,7 +6,7 @@ at its own time; each matched scan is a measurement of (x, y, yaw) with the matc
 covariance, and the node takes the navigator's posterior. Measured (study thesis-2d): rows not
 lost 7 -> 16 of 17, 8 x 3x3 220 ms 2.75 m 98 cm (lost) -> 35 cm; with the later changes (5 cm
 grids, 1 m no-target free space, the mode-reach cut, unknown cells masked, viewpoint-limited loop
-closures, the pull along walls scaled down, gyro-compensated levelling) 17 of 17 and 7.9 cm.
+closures, the pull along walls scaled down, gyro-compensated levelling) 17 of 17 and 6.9 cm.
 
 The alternative ``complementary`` estimator, kept for comparison, is described below.
 
