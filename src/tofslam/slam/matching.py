@@ -10,6 +10,10 @@
   max(0, P_smooth(T f_j) - P_unknown))^2``: only cells believed occupied cost, unknown and free
   cells are neutral, so a cone that reaches into a mapped wall says "too close" in a direction
   the hits may not constrain (a corridor's length).
+  Optional wall projection (``wall_window``): each point's gradient loses most of its component
+  along the local wall (:func:`_wall_tangent`), as in point-to-line ICP, except at wall ends the
+  grid saw as free (door jambs); the smooth grid's slope along a half-seen wall otherwise drags
+  scans back against the motion and shortens corridors.
 * :func:`match_correlative` is the real-time correlative matcher (Olson 2009; Cartographer's
   ``RealTimeCorrelativeScanMatcher2D``): exhaustive search over a window of poses, scored by the
   mean cell probability with a penalty on distance from the prior; used first when the
