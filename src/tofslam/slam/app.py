@@ -146,16 +146,21 @@ class _Inputs:
     def tf_static(self) -> dict:
         return self.rec.tf_static if self.synthetic else self.rec.tf_static()
 
-    def layout(self, report: InputReport):
-        """The sensor layout saved beside the recording (``layout.yaml``), or None."""
+    def beside(self, name: str) -> Path | None:
+        """A file saved beside the recording by an earlier stage, or None (no folder, no file)."""
         if self.folder is None:  # a synthetic flight, or a bare bag path
             return None
-        path = Path(self.folder) / "layout.yaml"
-        if not path.is_file():
-            return None
+        path = Path(self.folder) / name
+        return path if path.is_file() else None
+
+    def layout(self, report: InputReport):
+        """The sensor layout saved beside the recording (``layout.yaml``), or None."""
         from tofslam.errors import TofslamError
         from tofslam.sensors.layout import load_layout
 
+        path = self.beside("layout.yaml")
+        if path is None:
+            return None
         try:
             return load_layout(path)
         except TofslamError as exc:
@@ -165,15 +170,13 @@ class _Inputs:
     def reading_model(self) -> str | None:
         """The zone reading model of the emulation that wrote the recording (its ``config.yaml``),
         or None (no emulation settings beside it: real hardware, a bare bag, a synthetic flight)."""
-        if self.folder is None:
-            return None
-        path = Path(self.folder) / "config.yaml"
-        if not path.is_file():
-            return None
         from tofslam.config import load_yaml_model
         from tofslam.emulate import EmulateConfig
         from tofslam.errors import TofslamError
 
+        path = self.beside("config.yaml")
+        if path is None:
+            return None
         try:
             return load_yaml_model(EmulateConfig, path).model
         except TofslamError:  # another stage's config.yaml (a simulated flight's): not an emulation
@@ -251,13 +254,12 @@ def _run_sparse(inp: _Inputs, config, report: InputReport, progress: Progress | 
     )
     sensor_limits = None
     if cfg.filter.cut_at_mode_reach:
-        layout = inp.layout(report)
-        model = inp.reading_model()
-        if model == "thesis":
-            # The thesis's reading model is exact up to the max distance: nothing to cut.
+        if inp.reading_model() == "thesis":
+            # The thesis's reading model is exact up to the max distance: nothing to cut (and the
+            # layout is not read).
             report.lines.append("readings emulated with the thesis model (config.yaml beside the recording): exact up to "
                                 "their max range, so readings beyond the mode's reach are kept as hits")
-        elif layout is not None:
+        elif (layout := inp.layout(report)) is not None:
             sensor_limits = mode_reaches(layout)
             text = ", ".join(f"{v:.2f} m" for v in sorted(set(sensor_limits.values())))
             report.lines.append(f"valid readings at or beyond the mode's reach ({text}, layout.yaml) count as no target")
@@ -495,8 +497,8 @@ def _write_run(result: SlamResult, inp: _Inputs, out_dir: Path, force: bool, eva
 
         write_occupancy_map(tmp / "map", out.map_probability, out.map_resolution_m, out.map_origin_xy)
         atomic_write_text(tmp / "config.yaml", model_to_yaml(result.config))
-        if inp.folder is not None and (Path(inp.folder) / "layout.yaml").is_file():
-            shutil.copyfile(Path(inp.folder) / "layout.yaml", tmp / "layout.yaml")
+        if (saved_layout := inp.beside("layout.yaml")) is not None:
+            shutil.copyfile(saved_layout, tmp / "layout.yaml")
         atomic_write_text(tmp / "recording.txt", inp.source + "\n")
         atomic_write_text(tmp / "quality.csv", _quality_csv(out))
         gt = inp.ground_truth() if evaluate_ground_truth else None
