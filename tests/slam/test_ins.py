@@ -130,3 +130,44 @@ def test_levelling_turns_the_samples_back_with_the_gyro():
     nav = InertialNavigator(_ns(t), gyro, acc, NOISE, max_gap_s=0.1, level_window_s=1.0)
     nav.advance_to(T0 + 4_000_000_000)
     assert np.hypot(*nav.position[:2]) < 0.01
+
+
+def test_a_restart_after_divergence_reopens_the_states_that_caused_it():
+    # Level and at rest, but the filter holds a wrong 0.3 m/s^2 x accelerometer bias, and tilt
+    # and gyro bias, with tiny sigmas (as after a run of bad matches): the velocity it implies
+    # keeps running away between position fixes at the origin. The old restart zeroed only the
+    # velocity; the restart also reopens tilt and biases, so the fixes re-learn the bias fast.
+    t, gyro, acc = _stream(20.0)
+    stamps = _ns(t)
+
+    def predicted_errors(restart: bool) -> np.ndarray:
+        rng = np.random.default_rng(1)
+        nav = InertialNavigator(stamps, gyro, acc, NOISE, max_gap_s=0.1)
+        nav.x[13] = 0.3
+        nav.P[12, 12] = 1e-10
+        nav.P[6:8, 6:8] = np.eye(2) * 1e-12
+        nav.P[9:11, 9:11] = np.eye(2) * 1e-14
+        errs = []
+        for k in range(1, 100):
+            stamp = T0 + k * 200_000_000
+            if k == 20 and restart:
+                nav.restart_after_divergence(stamp, 0.3)
+                assert np.all(nav.velocity == 0.0)
+                assert nav.P[12, 12] == pytest.approx(NOISE.initial_accel_bias_sigma**2)
+                assert nav.P[6, 6] == pytest.approx(NOISE.initial_tilt_sigma**2)
+                assert nav.P[9, 9] == pytest.approx(NOISE.initial_gyro_bias_sigma**2)
+                assert np.all(nav.P[12, :12] == 0.0) and np.all(nav.P[3, 4:] == 0.0)
+                assert nav.P[0, 0] > 0.0 and nav.P[8, 8] > 0.0  # position and heading keep theirs
+            elif k == 20:  # the velocity-only restart
+                nav.x[7:10] = 0.0
+                nav.P[3:6, :] = 0.0
+                nav.P[:, 3:6] = 0.0
+                nav.P[3:6, 3:6] = np.eye(3) * 0.3**2
+            nav.advance_to(stamp)
+            errs.append(abs(nav.position[0]))  # the prediction before the fix: what the matcher starts from
+            nav.update_pose(stamp, rng.normal(0.0, [0.03, 0.03, 0.01]), np.diag([0.03**2, 0.03**2, 0.01**2]))
+        return np.array(errs[24:])
+
+    old, new = predicted_errors(False), predicted_errors(True)
+    assert old.max() > 0.45 and np.sqrt(np.mean(old**2)) > 0.25
+    assert new.max() < 0.3 and np.sqrt(np.mean(new**2)) < 0.15

@@ -404,12 +404,26 @@ class InertialNavigator:
         self._checkpoint = (self.t, self.k_next, self.x.copy(), self.P.copy())
         return d2
 
-    def reset_velocity(self, stamp_ns: int, sigma_mps: float) -> None:
-        """Set the velocity to zero with ``sigma_mps`` uncertainty (after a divergence)."""
+    def restart_after_divergence(self, stamp_ns: int, sigma_mps: float) -> None:
+        """Restart after a divergence: velocity zero with ``sigma_mps``, tilt and biases uncertain again.
+
+        A runaway velocity is the symptom; its cause is a roll/pitch or bias estimate the filter
+        holds too confidently (a few bad matches can move them). Restarting only the velocity let
+        the same wrong acceleration run it away again and again: thesis-2d-physical's 8 x 4x4 row
+        at seed 2 restarted at 50 nodes and ended 186 m off; with this restart, once, and 16 m
+        (a jump the loop closure's 1 m window cannot undo). The x/y tilt, gyro-bias and
+        accelerometer-bias uncertainties go back to their initial values with their correlations
+        cut, so the next matches re-estimate them; the estimates are kept (zeroing them measured
+        worse: 64 m). Heading and position keep theirs: the map frame does not restart.
+        """
         self._rewind_to(stamp_ns)
         self.x[7:10] = 0.0
-        for i in (3, 4, 5):
+        n = self.noise
+        reopen = [(3, sigma_mps), (4, sigma_mps), (5, sigma_mps), (6, n.initial_tilt_sigma), (7, n.initial_tilt_sigma)]
+        reopen += [(i, n.initial_gyro_bias_sigma) for i in (9, 10)]
+        reopen += [(i, n.initial_accel_bias_sigma) for i in (12, 13)]
+        for i, sigma in reopen:
             self.P[i, :] = 0.0
             self.P[:, i] = 0.0
-            self.P[i, i] = sigma_mps**2
+            self.P[i, i] = sigma**2
         self._checkpoint = (self.t, self.k_next, self.x.copy(), self.P.copy())

@@ -533,9 +533,9 @@ class LocalTrajectoryBuilder:
         # A correlative search next time after a bad or missing match or an input gap; the
         # "unmapped"/"inconsistent" flags only report risk.
         if self.ins is not None and float(np.hypot(*self.ins.velocity[:2])) > cfg.imu.max_speed_mps:
-            # Faster than the drone can fly: the navigator has diverged (an accelerometer bias
-            # run away while the map it built moved with it). Restart the velocity, search wide.
-            self.ins.reset_velocity(t_ref, cfg.imu.initial_velocity_sigma_mps)
+            # Faster than the drone can fly: the navigator has diverged (a tilt or bias estimate
+            # run away while the map it built moved with it). Restart it, search wide.
+            self.ins.restart_after_divergence(t_ref, cfg.imu.initial_velocity_sigma_mps)
             flags.append("diverged")
         self._uncertain = any(f in ("low_score", "few_hits", "imu_gap", "data_gap", "diverged") for f in flags)
         node = Node(
