@@ -120,7 +120,14 @@ class ImuConfig(StrictModel):
                     "rest or hovering; a change of dv m/s tilts it by dv / (g * window) rad)",
     )
     initial_tilt_sigma_deg: float = Field(1.0, gt=0.0, description="ins: roll/pitch uncertainty after levelling")
-    initial_gyro_bias_sigma_rad_s: float = Field(0.005, gt=0.0, description="ins: initial gyro bias uncertainty")
+    initial_gyro_bias_sigma_rad_s: float = Field(
+        0.001, gt=0.0,
+        description="ins: initial gyro bias uncertainty: a calibrated MEMS gyro's turn-on residual (0.05 deg/s, "
+                    "the simulator's IMU). Looser lets a few matches' errors move the bias, so the tilt and then the "
+                    "velocity run away where a scan fixes one axis only. Measured 0.005 -> 0.001 over seeds 0-3: "
+                    "thesis-2d sums 732 -> 686 cm (3 seeds), physical 2538 -> 2454 (rows capped at 1 m, 4 seeds, "
+                    "as many lost), office-c physical 0 -> 2 of 3 layouts tracked (thesis model 79 -> 129 cm)",
+    )
     gap_accel_sigma_mps2: float = Field(2.0, ge=0.0, description="ins: unknown acceleration assumed across an IMU gap")
     gap_rate_sigma_rad_s: float = Field(0.5, ge=0.0, description="ins: unknown rotation rate assumed across an IMU gap")
     max_speed_mps: float = Field(
