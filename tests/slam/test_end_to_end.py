@@ -28,6 +28,27 @@ def test_run_slam_tracks_a_short_flight(flight, rms_error_m):
     assert result.low_quality_share < 0.1
 
 
+def test_each_node_carries_the_navigator_state(flight):
+    # The run folder's quality.csv gets these columns: the velocity must be the flown one and
+    # the accelerometer biases the planted ones (the loop turns, so tilt and bias separate).
+    from tofslam.slam.ins import STATE_COLUMNS
+
+    result = run_slam(flight)
+    nav = np.array([n.navigator for n in result.output.nodes])
+    assert nav.shape == (len(result.output.nodes), len(STATE_COLUMNS))
+    col = {c: i for i, c in enumerate(STATE_COLUMNS)}
+    stamps = np.array([n.stamp_ns for n in result.output.nodes])
+    gt = flight.ground_truth
+    v = (gt.interpolate(stamps + 10_000_000).positions_xyz - gt.interpolate(stamps - 10_000_000).positions_xyz)[:, :2] / 0.02
+    assert np.hypot(*v.T).max() > 0.8  # the flight does move
+    est = nav[:, [col["vx_mps"], col["vy_mps"]]]
+    assert np.sqrt(np.mean(np.sum((est - v) ** 2, axis=1))) < 0.04
+    assert nav[-1, col["accel_bias_x_mps2"]] == pytest.approx(0.03, abs=0.01)
+    assert nav[-1, col["accel_bias_y_mps2"]] == pytest.approx(-0.03, abs=0.01)
+    assert np.all(nav[:, col["sd_vx_mps"]:] > 0.0)
+    assert np.all(np.abs(nav[:, [col["roll_deg"], col["pitch_deg"]]]) < 2.0)
+
+
 def test_a_broken_matcher_exceeds_the_bound(flight, monkeypatch, rms_error_m):
     # A matcher that returns its prior: dead reckoning on biases that are never corrected.
     def broken(grid, origin, res, unknown, pts, initial, prior, *args):
@@ -47,6 +68,11 @@ def test_cli_writes_a_complete_run_folder(flight, tmp_path):
     traj = read_tum(out / "trajectory.tum")
     rows = (out / "quality.csv").read_text().strip().splitlines()
     assert len(rows) == len(traj) + 1 and rows[0].startswith("t,x,y,yaw,score")
+    assert rows[0].endswith(",n_free,vx_mps,vy_mps,roll_deg,pitch_deg,gyro_bias_x_rad_s,gyro_bias_y_rad_s,"
+                            "gyro_bias_z_rad_s,accel_bias_x_mps2,accel_bias_y_mps2,accel_bias_z_mps2,sd_vx_mps,"
+                            "sd_vy_mps,sd_tilt_x_deg,sd_tilt_y_deg,sd_gyro_bias_x_rad_s,sd_gyro_bias_y_rad_s,"
+                            "sd_gyro_bias_z_rad_s,sd_accel_bias_x_mps2,sd_accel_bias_y_mps2,sd_accel_bias_z_mps2")
+    assert all(len(r.split(",")) == 32 for r in rows)
     assert (out / "recording.txt").read_text().strip() == str(rec.resolve())
     assert "config family: multizone" in (out / "log.txt").read_text()
     assert "family: multizone" in (out / "config.yaml").read_text()

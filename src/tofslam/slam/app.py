@@ -27,7 +27,7 @@ from tofslam.geometry import Trajectory
 from tofslam.slam.config import SlamConfig, load_user_config, resolve_config
 from tofslam.slam.diagnostics import InputReport, analyse_imu, analyse_tof
 from tofslam.slam.imu import rest_gyro_bias, run_attitude_filter
-from tofslam.slam.ins import InertialNavigator, InsNoise
+from tofslam.slam.ins import STATE_COLUMNS, InertialNavigator, InsNoise
 from tofslam.slam.readings import RangeRays, dense_cloud_rays, estimate_reach, iter_cycles, mode_reaches, tof_rays
 from tofslam.slam.slam2d import Slam2D, SlamOutput
 
@@ -369,14 +369,16 @@ def _quality_csv(out: SlamOutput) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["t", "x", "y", "yaw", "score", "degeneracy_ratio", "degenerate", "low_quality", "flags",
-                "correlative", "n_hits", "n_free"])
+                "correlative", "n_hits", "n_free", *STATE_COLUMNS])
+    blank = [""] * len(STATE_COLUMNS)
     for n, p in zip(out.nodes, out.poses_xy_yaw):
+        nav = blank if n.navigator is None else [f"{v:.6g}" for v in n.navigator]
         w.writerow([
             f"{n.stamp_ns // 1_000_000_000}.{n.stamp_ns % 1_000_000_000:09d}", f"{p[0]:.4f}", f"{p[1]:.4f}", f"{p[2]:.5f}",
             "" if np.isnan(n.score) else f"{n.score:.4f}",
             "" if np.isnan(n.degeneracy_ratio) else f"{n.degeneracy_ratio:.4f}",
             int(n.degenerate), int(n.low_quality), "|".join(n.flags), int(n.used_correlative),
-            len(n.scan.hits_xy), len(n.scan.free_ends_xy),
+            len(n.scan.hits_xy), len(n.scan.free_ends_xy), *nav,
         ])
     return buf.getvalue()
 

@@ -197,6 +197,19 @@ def _level_quaternion(accel: np.ndarray, gyro: np.ndarray | None = None, t_s: np
     return np.concatenate([[math.cos(h)], axis / s * math.sin(h)])
 
 
+# What :meth:`InertialNavigator.state_summary` returns, in order (the run folder's quality.csv
+# gets these columns). Velocity in the map frame; roll and pitch intrinsic z-y'-x''; biases in
+# the body frame; sigmas from the filter's covariance (tilt errors about the map's x and y axes).
+STATE_COLUMNS = (
+    "vx_mps", "vy_mps", "roll_deg", "pitch_deg",
+    "gyro_bias_x_rad_s", "gyro_bias_y_rad_s", "gyro_bias_z_rad_s",
+    "accel_bias_x_mps2", "accel_bias_y_mps2", "accel_bias_z_mps2",
+    "sd_vx_mps", "sd_vy_mps", "sd_tilt_x_deg", "sd_tilt_y_deg",
+    "sd_gyro_bias_x_rad_s", "sd_gyro_bias_y_rad_s", "sd_gyro_bias_z_rad_s",
+    "sd_accel_bias_x_mps2", "sd_accel_bias_y_mps2", "sd_accel_bias_z_mps2",
+)
+
+
 def _yaw_of(R: np.ndarray) -> np.ndarray:
     return np.arctan2(R[..., 1, 0], R[..., 0, 0])
 
@@ -295,6 +308,17 @@ class InertialNavigator:
     @property
     def accel_bias(self) -> np.ndarray:
         return self.x[13:16].copy()
+
+    def state_summary(self) -> np.ndarray:
+        """(len(STATE_COLUMNS),) the current state and its sigmas, in the order of ``STATE_COLUMNS``."""
+        R = self.rotation
+        pitch = math.asin(max(-1.0, min(1.0, -R[2, 0])))
+        roll = math.atan2(R[2, 1], R[2, 2])
+        sd = np.sqrt(np.maximum(np.diag(self.P), 0.0))
+        return np.concatenate([
+            self.x[7:9], [math.degrees(roll), math.degrees(pitch)], self.x[10:16],
+            sd[3:5], np.degrees(sd[6:8]), sd[9:15],
+        ])
 
     def _states_at(self, stamps_ns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(N, 3, 3) rotations and (N, 3) positions at past stamps (linear blend between samples).

@@ -160,6 +160,8 @@ class Node:
         flags: reasons for low quality ('low_score', 'few_hits', 'imu_gap', 'data_gap', ...).
         submaps: indices of the submaps the node constrains (matched against / inserted into).
         matched_submap: the submap it was matched against (-1 for the first scans).
+        navigator: the inertial navigator's posterior at the node (``ins.STATE_COLUMNS``), or
+            None without one (the complementary estimator).
     """
 
     index: int
@@ -175,6 +177,7 @@ class Node:
     matched_submap: int
     inserted: bool
     used_correlative: bool
+    navigator: np.ndarray | None = None
 
     @property
     def low_quality(self) -> bool:
@@ -542,7 +545,7 @@ class LocalTrajectoryBuilder:
             index=len(self.nodes), stamp_ns=t_ref, pose_local=pose, scan=scan, score=score,
             degeneracy_ratio=ratio, degenerate=degenerate, degenerate_dir=ddir, flags=flags,
             submaps=[matched] if matched >= 0 else [], matched_submap=matched, inserted=False,
-            used_correlative=used_corr,
+            used_correlative=used_corr, navigator=None if self.ins is None else self.ins.state_summary(),
         )
         self.nodes.append(node)
         if len(scan.hits_xy) + len(scan.free_ends_xy) > 0 and self._motion_filter_passes(t_ref, pose):
