@@ -88,3 +88,33 @@ def test_imu_noise_matches_its_densities():
     np.testing.assert_array_equal(same.angular_velocity_xyz, imu.angular_velocity_xyz)
     other = simulate_imu(log, cfg, np.random.default_rng(6))
     assert np.abs(other.angular_velocity_xyz - imu.angular_velocity_xyz).max() > 0
+
+
+def test_the_bias_track_is_the_bias_in_the_readings(tmp_path):
+    # A still hover: the readings minus the truth are the bias track plus white noise only.
+    from tofslam.sim.imu import simulate_imu_and_bias
+
+    m = mission_from_arrays([[1, 2, 1.2], [2, 2, 1.2]])
+    planner = CFG.planner.model_copy(update={"hold_start_s": 70.0})
+    dist = CFG.disturbances.model_copy(update={"enabled": False})
+    log = fly(plan_reference(m, planner), CFG.vehicle, CFG.controller, dist, 1000.0, np.random.default_rng(0), duration_s=30.0)
+    cfg = ImuConfig(rate_hz=200.0)
+    imu, track = simulate_imu_and_bias(log, cfg, np.random.default_rng(5))
+    np.testing.assert_array_equal(simulate_imu(log, cfg, np.random.default_rng(5)).angular_velocity_xyz,
+                                  imu.angular_velocity_xyz)  # the same draws as before
+    sigma_gyro = cfg.gyro_noise_density_rad_s_sqrt_hz * np.sqrt(cfg.rate_hz)
+    sigma_acc = cfg.accel_noise_density_m_s2_sqrt_hz * np.sqrt(cfg.rate_hz)
+    white_g = imu.angular_velocity_xyz - track.gyro_bias
+    white_a = imu.linear_acceleration_xyz - [0, 0, GRAVITY_MPS2] - track.accel_bias
+    np.testing.assert_allclose(white_g.std(axis=0), sigma_gyro, rtol=0.05)
+    np.testing.assert_allclose(white_a.std(axis=0), sigma_acc, rtol=0.05)
+    n = len(imu.stamps_ns)
+    assert np.abs(white_g.mean(axis=0)).max() < 4 * sigma_gyro / np.sqrt(n)
+    assert np.abs(white_a.mean(axis=0)).max() < 4 * sigma_acc / np.sqrt(n)
+    # Without noise there is no track; its CSV is at 10 Hz with a header.
+    assert simulate_imu_and_bias(log, ImuConfig(noise=False), np.random.default_rng(5))[1] is None
+    lines = track.to_csv().splitlines()
+    assert lines[1].startswith("t_s,gyro_bias_x_rad_s") and len(lines) == 2 + 301  # 0 to 30 s inclusive
+    row = [float(v) for v in lines[2 + 100].split(",")]
+    assert row[0] == pytest.approx(10.0)
+    np.testing.assert_allclose(row[1:4], track.gyro_bias[2000], rtol=1e-8)

@@ -164,7 +164,7 @@ def simulate(
     from tofslam.geometry import ypr_from_wxyz
     from tofslam.io.bag import RecordingWriter, StaticTransform
     from tofslam.io.output import check_output_path, staged_output_dir
-    from tofslam.sim.imu import simulate_imu
+    from tofslam.sim.imu import simulate_imu_and_bias
     from tofslam.sim.lidar import DenseLidar, SweepPoses, lidar_static_transforms
 
     out = Path(out)
@@ -198,7 +198,7 @@ def simulate(
     timings["flown_check_s"] = time.perf_counter() - t
     t = time.perf_counter()
 
-    imu = simulate_imu(log, config.imu, rng_imu)
+    imu, imu_bias = simulate_imu_and_bias(log, config.imu, rng_imu)
     gt_step = int(round(config.physics_rate_hz / config.ground_truth_rate_hz))
     ground_truth = log.trajectory(step=gt_step)
     fine = log.trajectory()
@@ -226,7 +226,7 @@ def simulate(
     with staged_output_dir(out, force) as tmp:
         # The side files (mesh, mission, config, plot) are written on a thread of their own while
         # this thread streams the bag: it waits on the bag's I/O queue often enough to share.
-        side = _SideFiles(tmp, world, mission, effective, log, plot)
+        side = _SideFiles(tmp, world, mission, effective, log, plot, imu_bias)
         side.start()
         try:
             bag_name = "bag" if config.format == "ros2" else "recording.bag"
@@ -275,19 +275,22 @@ def simulate(
 
 
 class _SideFiles(threading.Thread):
-    """world.ply, mission.csv, config.yaml and trajectory.png, written off the main thread."""
+    """world.ply, mission.csv, config.yaml, imu_bias.csv (with IMU noise) and trajectory.png, off the main thread."""
 
-    def __init__(self, folder: Path, world, mission: Mission, config: SimConfig, log: FlightLog, plot: bool) -> None:
+    def __init__(self, folder: Path, world, mission: Mission, config: SimConfig, log: FlightLog, plot: bool,
+                 imu_bias=None) -> None:
         super().__init__(name="sim-side-files", daemon=True)
-        self.args = (folder, world, mission, config, log, plot)
+        self.args = (folder, world, mission, config, log, plot, imu_bias)
         self.error: BaseException | None = None
 
     def run(self) -> None:
-        folder, world, mission, config, log, plot = self.args
+        folder, world, mission, config, log, plot, imu_bias = self.args
         try:
             world.export(folder / "world.ply")
             atomic_write_text(folder / "mission.csv", mission.to_csv())
             atomic_write_text(folder / "config.yaml", model_to_yaml(config))
+            if imu_bias is not None:  # the biases in the IMU readings, to check an estimator's against
+                atomic_write_text(folder / "imu_bias.csv", imu_bias.to_csv())
             if plot:
                 from tofslam.sim.plot import plot_trajectory
 

@@ -12,6 +12,8 @@ Noise model (Kalibr / Forster et al. conventions), per axis and independent:
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from tofslam.geometry import rotmat_from_wxyz
@@ -36,8 +38,40 @@ def true_imu(log: FlightLog, rate_hz: float) -> tuple[np.ndarray, np.ndarray, np
     return log.stamps_ns[idx], log.angular_velocity_base[idx].copy(), f_base
 
 
+@dataclass(frozen=True)
+class ImuBiasTrack:
+    """The biases the simulated IMU's readings carry (the truth an estimator's biases are checked against).
+
+    Attributes:
+        stamps_ns: (N,) the IMU stamps.
+        gyro_bias: (N, 3) rad/s, body frame; accel_bias: (N, 3) m/s^2, body frame.
+    """
+
+    stamps_ns: np.ndarray
+    gyro_bias: np.ndarray
+    accel_bias: np.ndarray
+
+    def to_csv(self, rate_hz: float = 10.0) -> str:
+        """CSV of the track sampled at about ``rate_hz``: t (s from the first stamp), gyro xyz, accel xyz."""
+        dt = np.diff(self.stamps_ns)
+        step = max(1, int(round(1e9 / rate_hz / float(np.median(dt))))) if len(dt) else 1
+        idx = np.arange(0, len(self.stamps_ns), step)
+        t = (self.stamps_ns[idx] - self.stamps_ns[0]) * 1e-9
+        rows = np.column_stack([t, self.gyro_bias[idx], self.accel_bias[idx]])
+        head = "t_s,gyro_bias_x_rad_s,gyro_bias_y_rad_s,gyro_bias_z_rad_s,accel_bias_x_mps2,accel_bias_y_mps2,accel_bias_z_mps2"
+        body = "\n".join(",".join(f"{v:.9g}" for v in r) for r in rows)
+        return f"# stamp of t = 0: {int(self.stamps_ns[0])} ns\n{head}\n{body}\n"
+
+
 def simulate_imu(log: FlightLog, cfg: ImuConfig, rng: np.random.Generator) -> ImuSamples:
-    """IMU samples with the configured noise (or none when ``cfg.noise`` is False).
+    """IMU samples with the configured noise (or none when ``cfg.noise`` is False)."""
+    return simulate_imu_and_bias(log, cfg, rng)[0]
+
+
+def simulate_imu_and_bias(
+    log: FlightLog, cfg: ImuConfig, rng: np.random.Generator
+) -> tuple[ImuSamples, ImuBiasTrack | None]:
+    """IMU samples with the configured noise, and the biases in them (None without noise).
 
     Args:
         log: the flown states.
@@ -47,18 +81,22 @@ def simulate_imu(log: FlightLog, cfg: ImuConfig, rng: np.random.Generator) -> Im
     stamps, gyro, accel = true_imu(log, cfg.rate_hz)
     n = len(stamps)
     gyro_cov = accel_cov = None
+    track = None
     if cfg.noise:
-        gyro = gyro + _noise(
+        white_g, bias_g = _noise(
             rng, n, cfg.rate_hz, cfg.gyro_noise_density_rad_s_sqrt_hz,
             cfg.gyro_bias_random_walk_rad_s2_sqrt_hz, cfg.gyro_bias_initial_std_rad_s,
         )
-        accel = accel + _noise(
+        white_a, bias_a = _noise(
             rng, n, cfg.rate_hz, cfg.accel_noise_density_m_s2_sqrt_hz,
             cfg.accel_bias_random_walk_m_s3_sqrt_hz, cfg.accel_bias_initial_std_m_s2,
         )
+        gyro = gyro + (white_g + bias_g)  # summed as before: recordings stay bit-identical
+        accel = accel + (white_a + bias_a)
         gyro_cov = np.eye(3) * cfg.gyro_noise_density_rad_s_sqrt_hz**2 * cfg.rate_hz
         accel_cov = np.eye(3) * cfg.accel_noise_density_m_s2_sqrt_hz**2 * cfg.rate_hz
-    return ImuSamples(
+        track = ImuBiasTrack(stamps.copy(), bias_g, bias_a)
+    samples = ImuSamples(
         stamps_ns=stamps,
         angular_velocity_xyz=gyro,
         linear_acceleration_xyz=accel,
@@ -67,13 +105,14 @@ def simulate_imu(log: FlightLog, cfg: ImuConfig, rng: np.random.Generator) -> Im
         angular_velocity_covariance=gyro_cov,
         linear_acceleration_covariance=accel_cov,
     )
+    return samples, track
 
 
 def _noise(
     rng: np.random.Generator, n: int, rate_hz: float, density: float, random_walk: float, initial_std: float
 ) -> np.ndarray:
-    """(n, 3) white noise plus a random-walk bias (discretised at ``rate_hz``)."""
+    """(n, 3) white noise and (n, 3) random-walk bias (discretised at ``rate_hz``)."""
     white = rng.standard_normal((n, 3)) * density * np.sqrt(rate_hz)
     steps = rng.standard_normal((n, 3)) * random_walk / np.sqrt(rate_hz)
     steps[0] = rng.standard_normal(3) * initial_std
-    return white + np.cumsum(steps, axis=0)
+    return white, np.cumsum(steps, axis=0)
