@@ -21,6 +21,7 @@ import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -30,6 +31,9 @@ from tofslam.sim.config import SimConfig
 from tofslam.sim.flight import FlightLog, fly, stamps_for
 from tofslam.sim.mission import Mission, load_mission
 from tofslam.sim.planner import ReferenceTrajectory, check_mission_clearance, plan_reference
+
+if TYPE_CHECKING:
+    from tofslam.sim.imu import ImuBiasTrack
 
 #: ``progress(stage, done, total)`` with stage one of "fly", "lidar".
 ProgressFn = Callable[[str, float, float], None]
@@ -278,7 +282,7 @@ class _SideFiles(threading.Thread):
     """world.ply, mission.csv, config.yaml, imu_bias.csv (with IMU noise) and trajectory.png, off the main thread."""
 
     def __init__(self, folder: Path, world, mission: Mission, config: SimConfig, log: FlightLog, plot: bool,
-                 imu_bias=None) -> None:
+                 imu_bias: ImuBiasTrack | None = None) -> None:
         super().__init__(name="sim-side-files", daemon=True)
         self.args = (folder, world, mission, config, log, plot, imu_bias)
         self.error: BaseException | None = None

@@ -110,7 +110,7 @@ def simulate_imu_and_bias(
 
 def _noise(
     rng: np.random.Generator, n: int, rate_hz: float, density: float, random_walk: float, initial_std: float
-) -> np.ndarray:
+) -> tuple[np.ndarray, np.ndarray]:
     """(n, 3) white noise and (n, 3) random-walk bias (discretised at ``rate_hz``)."""
     white = rng.standard_normal((n, 3)) * density * np.sqrt(rate_hz)
     steps = rng.standard_normal((n, 3)) * random_walk / np.sqrt(rate_hz)
