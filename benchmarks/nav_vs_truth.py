@@ -71,9 +71,7 @@ def main(argv: list[str] | None = None) -> int:
     q = {k: v[keep] for k, v in q.items()}
     a, b = gt.interpolate(stamps - 10_000_000), gt.interpolate(stamps + 10_000_000)
     v_true = np.hypot(*((b.positions_xyz - a.positions_xyz)[:, :2] / 0.02).T)
-    R = gt.interpolate(stamps).rotations.as_matrix()
-    pitch_true = np.degrees(np.arcsin(np.clip(-R[:, 2, 0], -1, 1)))
-    roll_true = np.degrees(np.arctan2(R[:, 2, 1], R[:, 2, 2]))
+    _, pitch_true, roll_true = np.degrees(gt.interpolate(stamps).rotations.as_euler("ZYX")).T  # as the navigator's
     v_est = np.hypot(q["vx_mps"], q["vy_mps"])
     # The speed's sigma: the larger axis sigma (a bound; the axes are nearly uncorrelated).
     sd_v = np.maximum(q["sd_vx_mps"], q["sd_vy_mps"])

@@ -171,3 +171,20 @@ def test_a_restart_after_divergence_reopens_the_states_that_caused_it():
     old, new = predicted_errors(False), predicted_errors(True)
     assert old.max() > 0.45 and np.sqrt(np.mean(old**2)) > 0.25
     assert new.max() < 0.3 and np.sqrt(np.mean(new**2)) < 0.15
+
+
+def test_the_state_summary_reports_roll_and_pitch_of_a_tilted_start():
+    # At rest, tilted by roll 3 deg and pitch -2 deg: the specific force is R^T (0, 0, g); the
+    # levelled attitude must come back as those two angles, each in its own column.
+    from scipy.spatial.transform import Rotation
+
+    from tofslam.slam.ins import STATE_COLUMNS
+
+    t, gyro, acc = _stream(2.0)
+    R = Rotation.from_euler("ZYX", [0.0, math.radians(-2.0), math.radians(3.0)]).as_matrix()
+    acc[:] = R.T @ np.array([0.0, 0.0, G])
+    nav = InertialNavigator(_ns(t), gyro, acc, NOISE, max_gap_s=0.1)
+    s = dict(zip(STATE_COLUMNS, nav.state_summary()))
+    assert s["roll_deg"] == pytest.approx(3.0, abs=1e-6)
+    assert s["pitch_deg"] == pytest.approx(-2.0, abs=1e-6)
+    assert s["sd_tilt_x_deg"] == pytest.approx(1.0) and s["sd_vx_mps"] == pytest.approx(0.3)

@@ -36,6 +36,7 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
+from tofslam.geometry import ypr_from_wxyz
 from tofslam.slam.imu import GRAVITY_MPS2, _qexp, _qmul, remove_heading, rotation_matrices
 
 
@@ -311,9 +312,7 @@ class InertialNavigator:
 
     def state_summary(self) -> np.ndarray:
         """(len(STATE_COLUMNS),) the current state and its sigmas, in the order of ``STATE_COLUMNS``."""
-        R = self.rotation
-        pitch = math.asin(max(-1.0, min(1.0, -R[2, 0])))
-        roll = math.atan2(R[2, 1], R[2, 2])
+        _, pitch, roll = ypr_from_wxyz(self.x[0:4])
         sd = np.sqrt(np.maximum(np.diag(self.P), 0.0))
         return np.concatenate([
             self.x[7:9], [math.degrees(roll), math.degrees(pitch)], self.x[10:16],

@@ -245,14 +245,9 @@ def iter_cycles(rays: RangeRays) -> Iterator[RangeRays]:
     """Split rays into read-out cycles (runs of equal ``cycle_ns``, in time order)."""
     if len(rays) == 0:
         return
-    if np.all(np.diff(rays.cycle_ns) >= 0):
-        # Already in cycle order (the usual case): slices are views, no copy of the readings.
-        cuts = np.concatenate([[0], np.flatnonzero(np.diff(rays.cycle_ns)) + 1, [len(rays)]])
-        for a, b in zip(cuts[:-1], cuts[1:]):
-            yield rays.take(slice(int(a), int(b)))
-        return
-    order = np.argsort(rays.cycle_ns, kind="stable")
-    c = rays.cycle_ns[order]
-    cuts = np.flatnonzero(np.diff(c)) + 1
-    for idx in np.split(order, cuts):
-        yield rays.take(idx)
+    # Already in cycle order (the usual case): slices are views, no copy of the readings.
+    order = None if np.all(np.diff(rays.cycle_ns) >= 0) else np.argsort(rays.cycle_ns, kind="stable")
+    c = rays.cycle_ns if order is None else rays.cycle_ns[order]
+    cuts = np.concatenate([[0], np.flatnonzero(np.diff(c)) + 1, [len(rays)]])
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        yield rays.take(slice(int(a), int(b)) if order is None else order[a:b])
