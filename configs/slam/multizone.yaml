@@ -99,6 +99,9 @@ loop_closure:
   translation_sigma_m: 0.05
   rotation_sigma_deg: 1.0
   optimize_every_n_nodes: 30
+  unverified_after_s: 2.0
+  unverified_gap_nodes: 2
+  verified_max_residual_m: 0.15
 pose_graph:
   intra_translation_sigma_m: 0.05
   intra_rotation_sigma_deg: 1.0

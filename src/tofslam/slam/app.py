@@ -475,7 +475,10 @@ def run_slam(
         f"SLAM: {len(nodes)} nodes, {out.n_submaps} submaps, {out.n_loop_closures} loop closures "
         f"from {out.n_searches} searches, {out.n_optimizations} optimizations"
     )
-    report.lines.append(f"nodes low quality: {low * 100:.1f} %, degenerate (corridor-like): {deg * 100:.1f} %")
+    unverified = float(np.mean([n.flags == ["unverified"] for n in nodes]))
+    report.lines.append(f"nodes low quality: {low * 100:.1f} % ({unverified * 100:.1f} % only 'unverified': after a "
+                        f"low-quality stretch, not yet tied back to the earlier map), degenerate (corridor-like): "
+                        f"{deg * 100:.1f} %")
     report.lines.extend(_low_quality_stretches(out, t0))
     rtf = span / proc_s if proc_s > 0 else float("inf")
     report.lines.append(f"processed {span:.1f} s of data in {proc_s:.2f} s ({rtf:.1f}x real time; reading {read_s:.2f} s)")

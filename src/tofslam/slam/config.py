@@ -297,6 +297,19 @@ class LoopClosureConfig(StrictModel):
     translation_sigma_m: float = Field(0.05, gt=0.0)
     rotation_sigma_deg: float = Field(1.0, gt=0.0)
     optimize_every_n_nodes: int = Field(30, ge=0, description="0 = optimize only at the end")
+    unverified_after_s: float = Field(
+        2.0, ge=0.0,
+        description="a stretch of low-quality nodes at least this long (gaps of up to unverified_gap_nodes good "
+                    "nodes inside) leaves the pose unverified: the nodes after it match a local map built while "
+                    "dead-reckoning, so they are flagged 'unverified' until a loop closure ties a node after the "
+                    "stretch to the map from before it (0 = off)",
+    )
+    unverified_gap_nodes: int = Field(2, ge=0, description="good nodes a low-quality stretch may hold and stay one stretch")
+    verified_max_residual_m: float = Field(
+        0.15, gt=0.0,
+        description="a loop closure verifies a stretch only if the optimized graph agrees with it this closely (one the "
+                    "robust kernel overruled does not)",
+    )
 
 
 class PoseGraphConfig(StrictModel):

@@ -136,6 +136,10 @@ class Scan:
         return transform_xy(pose, starts), transform_xy(pose, ends), is_hit
 
 
+# Flags after which the next match starts with a correlative search (the prediction is not trusted).
+UNCERTAIN_FLAGS = ("low_score", "few_hits", "imu_gap", "data_gap", "diverged")
+
+
 @dataclass
 class Submap:
     """A probability grid in the local frame, anchored at ``origin_pose`` (yaw 0)."""
@@ -540,7 +544,7 @@ class LocalTrajectoryBuilder:
             # run away while the map it built moved with it). Restart it, search wide.
             self.ins.restart_after_divergence(t_ref, cfg.imu.initial_velocity_sigma_mps)
             flags.append("diverged")
-        self._uncertain = any(f in ("low_score", "few_hits", "imu_gap", "data_gap", "diverged") for f in flags)
+        self._uncertain = any(f in UNCERTAIN_FLAGS for f in flags)
         node = Node(
             index=len(self.nodes), stamp_ns=t_ref, pose_local=pose, scan=scan, score=score,
             degeneracy_ratio=ratio, degenerate=degenerate, degenerate_dir=ddir, flags=flags,

@@ -24,7 +24,7 @@ import numpy as np
 
 from tofslam.slam.branch_and_bound import PrecomputedGrids, branch_and_bound_match
 from tofslam.slam.config import SlamConfig
-from tofslam.slam.local_builder import Node, Submap, compose, inverse, rot2, wrap_angle
+from tofslam.slam.local_builder import UNCERTAIN_FLAGS, Node, Submap, compose, inverse, rot2, wrap_angle
 from tofslam.slam.matching import match_least_squares
 
 
@@ -164,6 +164,60 @@ class PoseGraph:
         rel = refined.pose.copy()
         rel[2] = wrap_angle(rel[2])
         self.closures.append(LoopClosure(node.index, k, rel, float(found.score)))
+
+    def closure_residuals(self) -> np.ndarray:
+        """(C,) distance between each closure's node pose and the optimized one, metres."""
+        out = np.zeros(len(self.closures))
+        for i, c in enumerate(self.closures):
+            matched = compose(self.submap_global[c.submap], c.relative_pose)
+            out[i] = math.hypot(*(matched[:2] - self.node_global[c.node][:2]))
+        return out
+
+    def mark_unverified(self) -> int:
+        """Flag 'unverified' the nodes after long low-quality stretches until a closure re-anchors them.
+
+        A stretch of low-quality nodes (dead reckoning, few hits, a diverged filter) can leave the
+        pose metres off while the local map built meanwhile still matches well: the nodes after it
+        look confident. They are verified again at the first node (after the stretch) tied by an
+        accepted closure (one the optimized graph agrees with) to a submap begun before the stretch,
+        or at the first submap (after it) that a node from before the stretch closed against. Only
+        the flags that make the local builder distrust its prediction start a stretch
+        (``UNCERTAIN_FLAGS``), not 'unmapped' (new ground) or 'inconsistent' alone.
+        Runs on the final graph, so it knows every closure. Returns the number of nodes flagged.
+        """
+        lc = self.cfg.loop_closure
+        nodes = self._nodes
+        if lc.unverified_after_s <= 0 or not nodes:
+            return 0
+        weak = np.array([any(f in UNCERTAIN_FLAGS for f in n.flags) for n in nodes])
+        stamps = np.array([n.stamp_ns for n in nodes], np.int64)
+        span = {k: (min(sm.node_ids), max(sm.node_ids)) for k, sm in enumerate(self._submaps) if sm.node_ids}
+        ok = self.closure_residuals() <= lc.verified_max_residual_m
+        bridges = [(c.node, span[c.submap]) for c, good in zip(self.closures, ok) if good and c.submap in span]
+        n_flagged = 0
+        i, n = 0, len(nodes)
+        while i < n:
+            if not weak[i]:
+                i += 1
+                continue
+            a = b = i
+            j = i + 1
+            while j < n and j - b - 1 <= lc.unverified_gap_nodes:
+                if weak[j]:
+                    b = j
+                j += 1
+            i = b + 1
+            if (stamps[b] - stamps[a]) * 1e-9 < lc.unverified_after_s:
+                continue
+            after = [node for node, (first, last) in bridges if node > b and first < a]
+            after += [first for node, (first, last) in bridges if node < a and first > b]
+            until = min(after) if after else n
+            # Good nodes inside the stretch are unverified too.
+            for k in range(a, until):
+                if not nodes[k].flags:
+                    nodes[k].flags.append("unverified")
+                    n_flagged += 1
+        return n_flagged
 
     # -- optimization -------------------------------------------------------------------------
     def optimize(self) -> None:

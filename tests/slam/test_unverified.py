@@ -1,0 +1,93 @@
+"""Nodes after a long low-quality stretch are flagged 'unverified' until a closure re-anchors them."""
+
+import numpy as np
+import pytest
+
+from tofslam.slam.config import family_defaults
+from tofslam.slam.local_builder import Node, Scan, Submap, compose, inverse
+from tofslam.slam.pose_graph import LoopClosure, PoseGraph
+
+N = 40   # nodes 0.1 m and 0.2 s apart along x; submap k holds nodes 10k .. 10k + 9
+
+
+def _scan():
+    z2 = np.zeros((0, 2), np.float32)
+    return Scan(0, 0, z2, z2, z2, z2, 0, 0, np.zeros(0, int), z2, np.zeros(0, int), np.zeros(0, np.int64))
+
+
+def _graph(weak: dict[int, str]) -> PoseGraph:
+    """A straight flight whose nodes ``weak`` carry the given flag."""
+    graph = PoseGraph(family_defaults("multizone"), np.random.default_rng(0))
+    submaps = [Submap(k, np.array([k * 1.0, 0.0, 0.0]), None, node_ids=list(range(10 * k, 10 * k + 10)))
+               for k in range(4)]
+    for i in range(N):
+        flags = [weak[i]] if i in weak else []
+        node = Node(i, i * 200_000_000, np.array([0.1 * i, 0.0, 0.0]), _scan(), 0.8, 0.5, False, np.zeros(2), flags,
+                    [i // 10], i // 10, True, False)
+        graph.add_node(node, submaps[: i // 10 + 1])
+    return graph
+
+
+def _close(graph: PoseGraph, node: int, submap: int, offset_m: float = 0.0) -> None:
+    """A closure that agrees with the graph (or is ``offset_m`` off along y)."""
+    rel = compose(inverse(graph.submap_global[submap]), graph.node_global[node]) + np.array([0.0, offset_m, 0.0])
+    graph.closures.append(LoopClosure(node, submap, rel, 0.8))
+
+
+def _unverified(graph: PoseGraph) -> list[int]:
+    graph.mark_unverified()
+    return [n.index for n in graph._nodes if "unverified" in n.flags]
+
+
+def test_a_long_stretch_leaves_everything_after_it_unverified_without_a_closure():
+    # Nodes 10..21: 2.2 s of dead reckoning.
+    graph = _graph({i: "few_hits" for i in range(10, 22)})
+    assert _unverified(graph) == list(range(22, N))
+
+
+def test_a_closure_to_a_submap_from_before_the_stretch_verifies_from_its_node_on():
+    graph = _graph({i: "few_hits" for i in range(10, 22)})
+    _close(graph, 30, 0)
+    assert _unverified(graph) == list(range(22, 30))
+
+
+def test_a_closure_from_before_the_stretch_to_a_later_submap_verifies_from_that_submap_on():
+    graph = _graph({i: "few_hits" for i in range(10, 22)})
+    _close(graph, 5, 3)   # submap 3 starts at node 30
+    assert _unverified(graph) == list(range(22, 30))
+
+
+def test_a_closure_the_optimized_graph_overruled_verifies_nothing():
+    graph = _graph({i: "few_hits" for i in range(10, 22)})
+    _close(graph, 30, 0, offset_m=0.5)
+    assert _unverified(graph) == list(range(22, N))
+
+
+def test_a_closure_within_the_stretch_submaps_verifies_nothing():
+    graph = _graph({i: "few_hits" for i in range(10, 22)})
+    _close(graph, 35, 2)   # submap 2 began at node 20, inside the stretch
+    assert _unverified(graph) == list(range(22, N))
+
+
+def test_a_short_stretch_is_only_its_own_flags():
+    graph = _graph({i: "low_score" for i in range(10, 15)})   # 0.8 s
+    assert _unverified(graph) == []
+
+
+def test_good_nodes_inside_a_stretch_join_it():
+    weak = {i: "few_hits" for i in list(range(10, 16)) + list(range(18, 22))}   # 16, 17 are good
+    graph = _graph(weak)
+    _close(graph, 30, 0)
+    assert _unverified(graph) == [16, 17] + list(range(22, 30))
+
+
+def test_new_ground_alone_does_not_start_a_stretch():
+    graph = _graph({i: "unmapped" for i in range(10, 22)})
+    assert _unverified(graph) == []
+
+
+@pytest.mark.parametrize("after_s", [0.0, 3.0])
+def test_the_threshold_is_the_config_s(after_s):
+    graph = _graph({i: "few_hits" for i in range(10, 22)})   # 2.2 s
+    graph.cfg.loop_closure.unverified_after_s = after_s
+    assert _unverified(graph) == []
