@@ -91,3 +91,47 @@ def test_the_threshold_is_the_config_s(after_s):
     graph = _graph({i: "few_hits" for i in range(10, 22)})   # 2.2 s
     graph.cfg.loop_closure.unverified_after_s = after_s
     assert _unverified(graph) == []
+
+
+def test_a_data_gap_counts_from_the_last_good_node():
+    # No data for 2.2 s between node 0 (at 0 s) and node 1 (at 2.2 s); 0.2 s apart after that.
+    graph = _graph({})
+    for k, n in enumerate(graph._nodes[1:], start=1):
+        n.stamp_ns = (k + 10) * 200_000_000
+    graph._nodes[1].flags.append("data_gap")
+    assert _unverified(graph) == list(range(2, N))
+
+
+@pytest.fixture(scope="module")
+def outage_runs():
+    """The synthetic loop flown with all its readings, and with none for 3 s from 10 s on."""
+    from dataclasses import replace
+
+    from tofslam.slam import run_slam
+    from tofslam.slam.synthetic import synthetic_loop_flight
+
+    fl = synthetic_loop_flight(30.0)
+    tof = fl.tof
+    t0 = int(tof.stamps_ns[0])
+    out = tof.stamps_ns > t0 + 10_000_000_000
+    out &= tof.stamps_ns < t0 + 13_000_000_000
+    cut = replace(tof, **{f: getattr(tof, f)[~out] for f in
+                          ("stamps_ns", "header_stamps_ns", "points_base", "ranges_m", "sensor", "zone", "status")})
+    return t0, run_slam(fl), run_slam(replace(fl, tof=cut))
+
+
+def test_a_clean_flight_has_no_unverified_node(outage_runs):
+    _, clean, _ = outage_runs
+    assert not [n for n in clean.output.nodes if "unverified" in n.flags]
+
+
+def test_after_a_three_second_outage_the_nodes_are_unverified(outage_runs):
+    t0, _, cut = outage_runs
+    t = {n.index: (n.stamp_ns - t0) * 1e-9 for n in cut.output.nodes}
+    unverified = [t[n.index] for n in cut.output.nodes if "unverified" in n.flags]
+    gap_node = [t[n.index] for n in cut.output.nodes if "data_gap" in n.flags]
+    assert len(gap_node) == 1 and 13.0 <= gap_node[0] < 13.5
+    assert unverified and min(unverified) > gap_node[0]
+    # Every node of the first 2 s after the outage is flagged one way or the other.
+    after = [n for n in cut.output.nodes if gap_node[0] <= t[n.index] <= gap_node[0] + 2.0]
+    assert len(after) >= 5 and all(n.flags for n in after)

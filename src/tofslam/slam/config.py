@@ -299,8 +299,8 @@ class LoopClosureConfig(StrictModel):
     optimize_every_n_nodes: int = Field(30, ge=0, description="0 = optimize only at the end")
     unverified_after_s: float = Field(
         2.0, ge=0.0,
-        description="a stretch of low-quality nodes at least this long (gaps of up to unverified_gap_nodes good "
-                    "nodes inside) leaves the pose unverified: the nodes after it match a local map built while "
+        description="a stretch of low-quality nodes at least this long, timed from the last good node before it (gaps "
+                    "of up to unverified_gap_nodes good nodes inside), leaves the pose unverified: the nodes after it match a local map built while "
                     "dead-reckoning, so they are flagged 'unverified' until a loop closure ties a node after the "
                     "stretch to the map from before it (0 = off)",
     )

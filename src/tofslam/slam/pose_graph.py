@@ -176,8 +176,8 @@ class PoseGraph:
     def mark_unverified(self) -> int:
         """Flag 'unverified' the nodes after long low-quality stretches until a closure re-anchors them.
 
-        A stretch of low-quality nodes (dead reckoning, few hits, a diverged filter) can leave the
-        pose metres off while the local map built meanwhile still matches well: the nodes after it
+        A stretch of low-quality nodes (dead reckoning, few hits, a diverged filter, a gap in the
+        data), timed from the last good node before it, can leave the pose metres off while the local map built meanwhile still matches well: the nodes after it
         look confident. They are verified again at the first node (after the stretch) tied by an
         accepted closure (one the optimized graph agrees with) to a submap begun before the stretch,
         or at the first submap (after it) that a node from before the stretch closed against. Only
@@ -207,7 +207,8 @@ class PoseGraph:
                     b = j
                 j += 1
             i = b + 1
-            if (stamps[b] - stamps[a]) * 1e-9 < lc.unverified_after_s:
+            # From the last trusted node before the stretch: a data gap is dead reckoning too.
+            if (stamps[b] - stamps[max(a - 1, 0)]) * 1e-9 < lc.unverified_after_s:
                 continue
             after = [node for node, (first, last) in bridges if node > b and first < a]
             after += [first for node, (first, last) in bridges if node < a and first > b]
