@@ -161,7 +161,8 @@ class Node:
         score: mean probability of the hits at the matched pose (NaN when not matched).
         degeneracy_ratio: min/max translation information eigenvalue (NaN when not matched).
         degenerate_dir: (2,) least-constrained direction, local frame.
-        flags: reasons for low quality ('low_score', 'few_hits', 'imu_gap', 'data_gap', ...).
+        flags: reasons for low quality ('low_score', 'few_hits', 'imu_gap', 'data_gap', ...;
+            'unverified' is added at the end of the run, see PoseGraph.mark_unverified).
         submaps: indices of the submaps the node constrains (matched against / inserted into).
         matched_submap: the submap it was matched against (-1 for the first scans).
         navigator: the inertial navigator's posterior at the node (``ins.STATE_COLUMNS``), or

@@ -11,7 +11,9 @@ Variables are the 2D poses of trajectory nodes and of submaps (``gtsam.Pose2``).
   (``gtsam.noiseModel.Robust``) so a wrong closure cannot pull the map apart;
 * a prior on the first submap to fix the gauge.
 
-Optimized with gtsam's Levenberg-Marquardt on the whole graph (a few hundred nodes).
+Optimized with gtsam's Levenberg-Marquardt on the whole graph (a few hundred nodes). At the end,
+:meth:`PoseGraph.mark_unverified` flags the nodes that follow a long low-quality stretch until a
+closure ties them back to the map from before it.
 """
 
 from __future__ import annotations
@@ -177,8 +179,8 @@ class PoseGraph:
         """Flag 'unverified' the nodes after long low-quality stretches until a closure re-anchors them.
 
         A stretch of low-quality nodes (dead reckoning, few hits, a diverged filter, a gap in the
-        data), timed from the last good node before it, can leave the pose metres off while the local map built meanwhile still matches well: the nodes after it
-        look confident. They are verified again at the first node (after the stretch) tied by an
+        data), timed from the last good node before it, can leave the pose metres off while the
+        local map built meanwhile still matches well: the nodes after it look confident. They are verified again at the first node (after the stretch) tied by an
         accepted closure (one the optimized graph agrees with) to a submap begun before the stretch,
         or at the first submap (after it) that a node from before the stretch closed against. Only
         the flags that make the local builder distrust its prediction start a stretch
