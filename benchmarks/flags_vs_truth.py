@@ -5,7 +5,7 @@ Usage:
 
 Each DIR is a `tofslam slam` run folder, or a study folder (its runs/* are taken). A run folder
 needs the evaluation's trajectory_compensated.tum and ground_truth_matched.tum (written when the
-recording holds ground truth) beside quality.csv. Per run, and summed over all: the share of
+recording holds ground truth) beside quality.csv (tofslam.evaluate.flags). Per run, and summed over all: the share of
 nodes more than --off-m from the truth (after the thesis's start-offset compensation) that carry
 a flag (recall), and the share of nodes within --on-m that carry one (false alarms); both also
 without the 'unverified' flag, to show what it adds.
@@ -14,40 +14,19 @@ without the 'unverified' flag, to show what it adds.
 from __future__ import annotations
 
 import argparse
-import csv
 import sys
 from pathlib import Path
 
-import numpy as np
+from tofslam.evaluate.flags import FlagAgreement, flag_agreement
 
 
-def _tum(path: Path) -> np.ndarray:
-    return np.loadtxt(path, comments="#", ndmin=2)
+def _share(count: int, among: int) -> str:
+    return f"{100.0 * count / among:5.1f} %" if among else "    -  "
 
 
-def _run(run: Path) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
-    """(error m, flagged, flagged by more than 'unverified') per node with a ground-truth match."""
-    files = [run / "quality.csv", run / "trajectory_compensated.tum", run / "ground_truth_matched.tum"]
-    if not all(f.is_file() for f in files):
-        return None
-    with open(files[0], newline="") as f:
-        rows = list(csv.DictReader(f))
-    est, gt = _tum(files[1]), _tum(files[2])
-    err_at = dict(zip(np.round(est[:, 0], 6), np.hypot(est[:, 1] - gt[:, 1], est[:, 2] - gt[:, 2])))
-    err, flagged, other = [], [], []
-    for r in rows:
-        e = err_at.get(round(float(r["t"]), 6))
-        if e is None:
-            continue
-        flags = [f for f in r["flags"].split("|") if f]
-        err.append(e)
-        flagged.append(bool(flags))
-        other.append(any(f != "unverified" for f in flags))
-    return np.array(err), np.array(flagged), np.array(other)
-
-
-def _share(mask: np.ndarray, among: np.ndarray) -> str:
-    return f"{100.0 * mask[among].mean():5.1f} %" if among.any() else "    -  "
+def _line(name: str, a: FlagAgreement) -> str:
+    return (f"{name:34s} {_share(a.n_off, a.n_nodes)}  {_share(a.off_flagged, a.n_off)} ({_share(a.off_flagged_other, a.n_off)})"
+            f"                 {_share(a.on_flagged, a.n_on)} ({_share(a.on_flagged_other, a.n_on)})")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -62,26 +41,21 @@ def main(argv: list[str] | None = None) -> int:
             print(f"error: {d}: not a folder", file=sys.stderr)
             return 2
         runs += sorted(p for p in (d / "runs").iterdir() if p.is_dir()) if (d / "runs").is_dir() else [d]
-    total = [np.zeros(0), np.zeros(0, bool), np.zeros(0, bool)]
+    total = FlagAgreement(0, 0, 0, 0, 0, 0, 0)
     print(f"{'run':34s} {'off':>7s}  flagged among off (without unverified)   flagged among on track")
     for run in runs:
-        got = _run(run)
+        got = flag_agreement(run, args.off_m, args.on_m)
         if got is None:
             print(f"{run.name:34s} skipped: no quality.csv or no evaluation")
             continue
-        err, flagged, other = got
-        off, on = err > args.off_m, err < args.on_m
-        print(f"{run.name:34s} {100 * off.mean():5.1f} %  {_share(flagged, off)} ({_share(other, off)})"
-              f"                 {_share(flagged, on)} ({_share(other, on)})")
-        total = [np.concatenate([t, g]) for t, g in zip(total, got)]
-    err, flagged, other = total
-    if not len(err):
+        print(_line(run.name, got))
+        total = total + got
+    if not total.n_nodes:
         print("error: no evaluated run found", file=sys.stderr)
         return 2
-    off, on = err > args.off_m, err < args.on_m
-    print(f"all: {len(err)} nodes, {off.sum()} off by > {args.off_m} m: {_share(flagged, off)} flagged "
-          f"({_share(other, off)} without unverified); {on.sum()} within {args.on_m} m: {_share(flagged, on)} "
-          f"flagged ({_share(other, on)})")
+    print(f"all: {total.n_nodes} nodes, {total.n_off} off by > {args.off_m} m: {_share(total.off_flagged, total.n_off)} "
+          f"flagged ({_share(total.off_flagged_other, total.n_off)} without unverified); {total.n_on} within "
+          f"{args.on_m} m: {_share(total.on_flagged, total.n_on)} flagged ({_share(total.on_flagged_other, total.n_on)})")
     return 0
 
 

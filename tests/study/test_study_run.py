@@ -9,6 +9,7 @@ import math
 import pytest
 
 from tofslam.cli import main
+from tofslam.evaluate.flags import flag_agreement
 from tofslam.study import run_study
 
 ROWS = ["a-13-3x3-220ms-4m", "a-8-3x3-220ms-2.75m"]
@@ -42,6 +43,10 @@ def test_tiny_study_through_the_cli(tmp_path, capsys):
         limit = 0.5 * thesis[name] if name != "a-8-3x3-220ms-2.75m" else 10.0
         assert rec["target_met"] == ("yes" if cum <= limit else "no")
         assert (out / "runs" / name / "trajectory.png").is_file()
+        flags = flag_agreement(out / "runs" / name)
+        assert flags.n_nodes >= 5
+        assert float(rec["on_flagged_pct"]) == pytest.approx(100 * flags.on_flagged_share, rel=1e-5)
+        assert rec["off_flagged_pct"] == ("" if flags.n_off == 0 else pytest.approx(100 * flags.off_flagged_share, rel=1e-5))
         assert f"| {name} |" in md and f"{cum:.2f}" in md
     printed = capsys.readouterr().out
     assert "ours vs thesis" in printed and ROWS[0] in printed

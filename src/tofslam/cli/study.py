@@ -11,7 +11,8 @@ import typer
 # (header, key of tofslam.study.report.table_rows): the Markdown table without its wide columns.
 RICH_COLUMNS = (
     ("row", "row"), ("x", "RMS x [cm]"), ("y", "RMS y [cm]"), ("cum.", "cumulated [cm]"), ("ATE", "ATE [cm]"),
-    ("tracked %", "tracked [%]"), ("lost", "lost"), (">0.5 m s", "longest > 0.5 m [s]"), ("thesis", "thesis [cm]"),
+    ("tracked %", "tracked [%]"), ("lost", "lost"), (">0.5 m s", "longest > 0.5 m [s]"), ("flagged %", "off flagged [%]"),
+    ("thesis", "thesis [cm]"),
     ("ratio", "ours/thesis"), ("met", "met"),
 )
 

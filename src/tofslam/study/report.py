@@ -42,6 +42,7 @@ def table_rows(result: StudyResult) -> list[dict[str, str]]:
             "tracked [%]": _num(r.figure("tracked_share"), 1, 100.0),
             "lost": _yes_no(r.figure("lost")),
             "longest > 0.5 m [s]": _num(r.figure("longest_stretch_above_s"), 1),
+            "off flagged [%]": _num(r.figure("off_flagged_share"), 0, 100.0),
             "thesis [cm]": r.row.thesis.cell(),
             "ours/thesis": _num(r.ratio_to_thesis, 2),
             "target": r.verdict.criteria_text,
@@ -52,7 +53,7 @@ def table_rows(result: StudyResult) -> list[dict[str, str]]:
 
 TABLE_COLUMNS = (
     "row", "setup", "RMS x [cm]", "RMS y [cm]", "cumulated [cm]", "ATE [cm]", "tracked [%]", "lost",
-    "longest > 0.5 m [s]", "thesis [cm]", "ours/thesis", "target", "met",
+    "longest > 0.5 m [s]", "off flagged [%]", "thesis [cm]", "ours/thesis", "target", "met",
 )
 
 
@@ -74,7 +75,8 @@ def render_markdown(result: StudyResult) -> str:
         "",
         "Ours: thesis metric (section 3.6: first-pose offset compensation, RMS per axis, cumulated = x + y), "
         "ATE = RMSE after SE(3) Umeyama alignment (evo), tracked = share of the flight with error < 0.3 m, "
-        "lost = error > 1 m for > 2 s, longest stretch with error > 0.5 m. Thesis: Cartographer, hand-tuned per setup.",
+        "lost = error > 1 m for > 2 s, longest stretch with error > 0.5 m, off flagged = share of the poses more than "
+        "0.5 m off that the SLAM flagged as low quality (quality.csv). Thesis: Cartographer, hand-tuned per setup.",
         "",
         "| " + " | ".join(TABLE_COLUMNS) + " |",
         "|" + "|".join("---" if c in ("row", "setup", "target") else "---:" for c in TABLE_COLUMNS) + "|",
@@ -114,7 +116,8 @@ def render_markdown(result: StudyResult) -> str:
 
 CSV_COLUMNS = (
     "row", "world", "setup", "status", "error", "rms_x_cm", "rms_y_cm", "cumulated_rms_cm", "ate_se3_rmse_cm",
-    "tracked_share_pct", "lost", "longest_stretch_above_0.5m_s", "max_error_m", "thesis_outcome", "thesis_rms_x_cm",
+    "tracked_share_pct", "lost", "longest_stretch_above_0.5m_s", "max_error_m", "off_flagged_pct", "on_flagged_pct",
+    "thesis_outcome", "thesis_rms_x_cm",
     "thesis_rms_y_cm", "thesis_cumulated_rms_cm", "ratio_to_thesis", "target", "target_met", "thesis_source",
     "slam_family", "realtime_factor", "run_dir",
 )
@@ -149,6 +152,8 @@ def csv_record(r: RowResult) -> dict[str, object]:
         "lost": f("lost"),
         "longest_stretch_above_0.5m_s": f("longest_stretch_above_s"),
         "max_error_m": f("max_error_m"),
+        "off_flagged_pct": scale(f("off_flagged_share"), 100.0),
+        "on_flagged_pct": scale(f("on_flagged_share"), 100.0),
         "thesis_outcome": t.outcome,
         "thesis_rms_x_cm": t.rms_x_cm,
         "thesis_rms_y_cm": t.rms_y_cm,

@@ -67,7 +67,7 @@ class RowRun:
         run_dir: the run folder; recording: the recording the SLAM ran on.
         figures: evaluation figures (SI units): rms_x_m, rms_y_m, cumulated_rms_m, ate_se3_rmse_m,
             tracked_share, lost, longest_stretch_above_s, max_error_m, yaw_error_rms_deg,
-            n_poses_compared.
+            n_poses_compared, off_flagged_share and on_flagged_share (:mod:`tofslam.evaluate.flags`).
         slam: family, realtime_factor, processing_s, nodes, low_quality_share, degenerate_share.
         emulation: readings, sensors, zones, model, timing, source (sparse rows).
         timings_s: wall time per stage.
@@ -295,6 +295,7 @@ def run_row(task: dict) -> dict:
     try:
         from tofslam.emulate import EmulateConfig, emulate
         from tofslam.evaluate import evaluate
+        from tofslam.evaluate.flags import flag_agreement
         from tofslam.slam.app import run_slam
 
         force = bool(task["force"])
@@ -342,6 +343,10 @@ def run_row(task: dict) -> dict:
             "degenerate_share": slam.degenerate_share,
         }
         figures = _figures(metrics)
+        agreement = flag_agreement(run_dir)
+        if agreement is not None:
+            figures["off_flagged_share"] = agreement.off_flagged_share
+            figures["on_flagged_share"] = agreement.on_flagged_share
         _write_stamp(run_dir, {"input": run_stamp, "result": {"figures": figures, "slam": slam_info}})
         return asdict(RowRun(row.name, True, run_dir=str(run_dir), recording=str(recording), figures=figures,
                              slam=slam_info, emulation=emulation, timings_s=timings))
