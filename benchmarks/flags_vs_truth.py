@@ -17,6 +17,8 @@ import argparse
 import sys
 from pathlib import Path
 
+from tofslam.errors import EvaluationError
+from tofslam.evaluate.app import run_folders
 from tofslam.evaluate.flags import FlagAgreement, flag_agreement
 
 
@@ -35,12 +37,11 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--off-m", type=float, default=0.5, help="a node this far from the truth is off")
     ap.add_argument("--on-m", type=float, default=0.3, help="a node this close to the truth is on track")
     args = ap.parse_args(argv)
-    runs = []
-    for d in args.dirs:
-        if not d.is_dir():
-            print(f"error: {d}: not a folder", file=sys.stderr)
-            return 2
-        runs += sorted(p for p in (d / "runs").iterdir() if p.is_dir()) if (d / "runs").is_dir() else [d]
+    try:
+        runs = run_folders(args.dirs)
+    except EvaluationError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     total = FlagAgreement(0, 0, 0, 0, 0, 0, 0)
     print(f"{'run':34s} {'off':>7s}  flagged among off (without unverified)   flagged among on track")
     for run in runs:

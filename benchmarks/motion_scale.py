@@ -21,15 +21,20 @@ from pathlib import Path
 
 import numpy as np
 
+from tofslam.errors import EvaluationError
+from tofslam.evaluate.app import run_folders
+from tofslam.geometry import Trajectory
+from tofslam.io.tum import read_tum
 
-def window_sums(est: np.ndarray, gt: np.ndarray, window_s: float) -> tuple[float, float]:
-    """(sum of estimated, sum of true) displacements over ``window_s`` windows (rows: t x y ...)."""
-    t = est[:, 0]
-    k = np.searchsorted(t, t + window_s)
+
+def window_sums(est: Trajectory, gt: Trajectory, window_s: float) -> tuple[float, float]:
+    """(sum of estimated, sum of true) displacements over ``window_s`` windows (gt at est's stamps)."""
+    t = est.stamps_ns
+    k = np.searchsorted(t, t + int(window_s * 1e9))
     ok = k < len(t)
     a, b = np.flatnonzero(ok), k[ok]
-    d_true = np.hypot(*(gt[b, 1:3] - gt[a, 1:3]).T)
-    d_est = np.hypot(*(est[b, 1:3] - est[a, 1:3]).T)
+    d_true = np.hypot(*(gt.positions_xyz[b, :2] - gt.positions_xyz[a, :2]).T)
+    d_est = np.hypot(*(est.positions_xyz[b, :2] - est.positions_xyz[a, :2]).T)
     moved = d_true > 0.5
     return float(d_est[moved].sum()), float(d_true[moved].sum())
 
@@ -42,19 +47,18 @@ def main(argv: list[str] | None = None) -> int:
     if args.window_s <= 0:
         print(f"error: --window-s {args.window_s}: expected a positive number of seconds", file=sys.stderr)
         return 2
-    runs = []
-    for d in args.dirs:
-        if not d.is_dir():
-            print(f"error: {d}: not a folder", file=sys.stderr)
-            return 2
-        runs += sorted(p for p in (d / "runs").iterdir() if p.is_dir()) if (d / "runs").is_dir() else [d]
+    try:
+        runs = run_folders(args.dirs)
+    except EvaluationError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return 2
     scales = []
     for run in runs:
         files = [run / "trajectory.tum", run / "ground_truth_matched.tum"]
         if not all(f.is_file() for f in files):
             print(f"{run.name:34s} skipped: no trajectory.tum or no evaluation")
             continue
-        est, gt = (np.loadtxt(f, comments="#", ndmin=2) for f in files)
+        est, gt = (read_tum(f) for f in files)
         if len(est) != len(gt):
             print(f"{run.name:34s} skipped: {len(est)} estimated poses against {len(gt)} matched truth poses")
             continue

@@ -481,6 +481,21 @@ def _run_names(run_dirs: list[Path]) -> list[str]:
     return [f"{p.resolve().parent.name}/{p.resolve().name}" if names.count(p.resolve().name) > 1 else p.resolve().name for p in run_dirs]
 
 
+def run_folders(paths: list[Path]) -> list[Path]:
+    """Run folders named by ``paths``: each a run folder, or a study folder whose ``runs/*`` are taken.
+
+    Raises:
+        EvaluationError: a path is not a folder.
+    """
+    out: list[Path] = []
+    for d in paths:
+        d = Path(d)
+        if not d.is_dir():
+            raise EvaluationError(f"{d}: not a folder (expected a run folder or a study folder)")
+        out += sorted(p for p in (d / "runs").iterdir() if p.is_dir()) if (d / "runs").is_dir() else [d]
+    return out
+
+
 def load_metrics(run_dir: Path) -> dict:
     """A run's metrics.json.
 

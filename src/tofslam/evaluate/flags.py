@@ -15,6 +15,8 @@ from pathlib import Path
 
 import numpy as np
 
+from tofslam.io.tum import parse_stamp_ns, read_tum
+
 UNVERIFIED = "unverified"
 
 
@@ -53,10 +55,6 @@ class FlagAgreement:
         return self.on_flagged / self.n_on if self.n_on else None
 
 
-def _tum(path: Path) -> np.ndarray:
-    return np.loadtxt(path, comments="#", ndmin=2)
-
-
 def flag_agreement(run_dir: Path, off_m: float = 0.5, on_m: float = 0.3) -> FlagAgreement | None:
     """The flags of ``run_dir`` against the truth, or None without quality.csv or an evaluation."""
     run_dir = Path(run_dir)
@@ -65,14 +63,15 @@ def flag_agreement(run_dir: Path, off_m: float = 0.5, on_m: float = 0.3) -> Flag
         return None
     with open(files[0], newline="") as f:
         rows = list(csv.DictReader(f))
-    est, gt = _tum(files[1]), _tum(files[2])
+    est, gt = read_tum(files[1]), read_tum(files[2])
     if len(est) != len(gt):
         return None
     # Nodes are matched by stamp: the trajectory drops nodes that share one.
-    err_at = dict(zip(np.round(est[:, 0], 6), np.hypot(est[:, 1] - gt[:, 1], est[:, 2] - gt[:, 2])))
+    off_by = np.hypot(*(est.positions_xyz[:, :2] - gt.positions_xyz[:, :2]).T)
+    err_at = dict(zip(est.stamps_ns.tolist(), off_by))
     err, flagged, other = [], [], []
-    for r in rows:
-        e = err_at.get(round(float(r["t"]), 6))
+    for line_no, r in enumerate(rows, start=2):
+        e = err_at.get(parse_stamp_ns(r["t"], files[0], line_no))
         if e is None:
             continue
         flags = [x for x in r["flags"].split("|") if x]

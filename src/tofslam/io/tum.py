@@ -25,7 +25,7 @@ TUM_COLUMNS = ("t", "x", "y", "z", "qx", "qy", "qz", "qw")
 _NS_PER_S = Decimal(1_000_000_000)
 
 
-def _stamp_ns(token: str, path: Path, line_no: int) -> int:
+def parse_stamp_ns(token: str, path: Path, line_no: int) -> int:
     """Seconds as text -> integer nanoseconds, exactly (rounded half-even below 1 ns)."""
     try:
         value = Decimal(token)
@@ -70,7 +70,7 @@ def read_tum(path: Path) -> Trajectory:
             raise TrajectoryError(
                 f"{path}: line {line_no}: {len(tokens)} columns, expected 8 ('t x y z qx qy qz qw')"
             )
-        stamp = _stamp_ns(tokens[0], path, line_no)
+        stamp = parse_stamp_ns(tokens[0], path, line_no)
         row = []
         for name, token in zip(TUM_COLUMNS[1:], tokens[1:]):
             try:

@@ -300,9 +300,9 @@ class LoopClosureConfig(StrictModel):
     unverified_after_s: float = Field(
         2.0, ge=0.0,
         description="a stretch of low-quality nodes at least this long, timed from the last good node before it (gaps "
-                    "of up to unverified_gap_nodes good nodes inside), leaves the pose unverified: the nodes after it match a local map built while "
-                    "dead-reckoning, so they are flagged 'unverified' until a loop closure ties a node after the "
-                    "stretch to the map from before it (0 = off)",
+                    "of up to unverified_gap_nodes good nodes inside), leaves the pose unverified: the nodes after it "
+                    "match a local map built while dead-reckoning, so they are flagged 'unverified' until a loop "
+                    "closure ties a node after the stretch to the map from before it (0 = off)",
     )
     unverified_gap_nodes: int = Field(2, ge=0, description="good nodes a low-quality stretch may hold and stay one stretch")
     verified_max_residual_m: float = Field(
