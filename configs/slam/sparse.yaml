@@ -56,6 +56,7 @@ grid:
   unknown_probability: 0.5
   match_floor_probability: 0.1
   free_ray_stop_probability: 0.6
+  no_target_spares_hits: true
 submaps:
   num_scans: 40
 matcher:

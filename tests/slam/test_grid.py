@@ -72,6 +72,35 @@ def test_free_only_ray_adds_no_hit_and_stops_at_a_known_wall():
     assert np.isclose(g2.logodds[20, 35], logit(0.4)) and np.all(g2.logodds <= 0)
 
 
+def test_spared_hit_cells_lose_nothing_to_no_target_free_space_before_or_after():
+    start = np.array([[0.05, 0.05]])
+    wall, reach = np.array([[0.55, 0.05]]), np.array([[1.55, 0.05]])
+    g = _grid()
+    # Two no-target readings carve free space to 1.5 m, through a wall not yet seen (cell col 25).
+    for _ in range(2):
+        g.insert(start, reach, np.array([False]), stop_prob=0.6, spare_hits=True)
+    assert np.isclose(g.logodds[20, 25], 2 * logit(0.4))
+    # The wall's first hit takes that back: the cell holds one hit, as if the carving never was.
+    g.insert(start, wall, np.array([True]), stop_prob=0.6, spare_hits=True)
+    assert np.isclose(g.logodds[20, 25], logit(0.7))
+    np.testing.assert_allclose(g.logodds[20, 20:25], 3 * logit(0.4), rtol=1e-6)  # free in front: all three rays
+    np.testing.assert_allclose(g.logodds[20, 26:36], 2 * logit(0.4), rtol=1e-6)  # behind: what was carved stays
+    # Later no-target rays stop at the hit cell although it is below the stop probability.
+    g.insert(start, wall, np.array([False]), stop_prob=0.95, spare_hits=True)
+    g.insert(start, reach, np.array([False]), stop_prob=0.95, spare_hits=True)
+    assert np.isclose(g.logodds[20, 25], logit(0.7))
+    assert np.isclose(g.logodds[20, 30], 2 * logit(0.4))
+    # Misses of rays that found a target still lower the hit cell, as always.
+    g.insert(start, np.array([[0.95, 0.05]]), np.array([True]), stop_prob=0.6, spare_hits=True)
+    assert np.isclose(g.logodds[20, 25], logit(0.7) + logit(0.4))
+    # Without spare_hits the same sequence leaves the wall carved.
+    g2 = _grid()
+    for _ in range(2):
+        g2.insert(start, reach, np.array([False]), stop_prob=0.6)
+    g2.insert(start, wall, np.array([True]), stop_prob=0.6)
+    assert np.isclose(g2.logodds[20, 25], 2 * logit(0.4) + logit(0.7))
+
+
 def test_grid_grows_and_keeps_its_content():
     g = _grid(half_size_m=0.5)
     g.insert(np.array([[0.05, 0.05]]), np.array([[0.35, 0.05]]), np.array([True]), stop_prob=0.6)

@@ -191,6 +191,13 @@ class GridConfig(StrictModel):
     free_ray_stop_probability: float = Field(
         0.6, gt=0.5, lt=1.0, description="a no-target ray stops at a cell already believed occupied above this"
     )
+    no_target_spares_hits: bool = Field(
+        True,
+        description="free space of no-target readings never lowers a cell that has a hit, before or after: a cell's "
+                    "first hit takes back what no-target rays carved into it, and they stop at cells with a hit. "
+                    "Measured (seeds 0/1/2): thesis-2d-physical sum 818/834/802 -> 790/784/754 cm, motion scale "
+                    "0.979 -> 0.983; thesis-2d 203/247/236 -> 209/248/245 cm",
+    )
 
 
 class SubmapConfig(StrictModel):

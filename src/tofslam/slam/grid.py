@@ -12,6 +12,13 @@ target (VL53L1X status non-zero, or beyond the reach) only add free space, and, 
 reading contradicts a wall already in the grid, their free-space ray stops at the first cell the
 grid already believes occupied (so a burst of invalid readings cannot erase a wall).
 
+With ``spare_hits`` (the default through ``grid.no_target_spares_hits``) that free space never
+lowers a cell that has a hit, whichever comes first: a no-target ray stops at a cell that ever had
+a hit, and a cell's first hit takes back what no-target rays carved into it before. Hand-written,
+because the failure it fixes is particular to multizone ToF: a zone that fails (mostly status 1,
+mixed returns at an edge) carved free space through walls not yet mapped, later hits landed on
+the carved cells, and walls came out behind their place, so every displacement came out short.
+
 Ray traversal is the exact grid walk of Amanatides & Woo (1987), written in numba because no
 library offers a log-odds ray inserter for numpy arrays.
 
@@ -40,12 +47,16 @@ def _sigmoid(x: float) -> float:
 
 @nb.njit(cache=True)
 def _apply(logodds, prob, match, known, stamp, r, c, delta, lo_min, lo_max, scan_id, mark, floor):
-    """One log-odds update of cell (r, c) unless it was already updated in this scan."""
+    """One log-odds update of cell (r, c) unless it was already updated in this scan.
+
+    Returns the change actually applied (0 when skipped, less than ``delta`` at a clamp).
+    """
     if stamp[r, c] == scan_id:
-        return
+        return 0.0
     if mark:
         stamp[r, c] = scan_id
-    v = logodds[r, c] + delta
+    old = logodds[r, c]
+    v = old + delta
     if v < lo_min:
         v = lo_min
     elif v > lo_max:
@@ -55,11 +66,12 @@ def _apply(logodds, prob, match, known, stamp, r, c, delta, lo_min, lo_max, scan
     prob[r, c] = p
     match[r, c] = p if p > floor else floor
     known[r, c] = 1
+    return v - old
 
 
 @nb.njit(cache=True)
 def insert_rays(
-    logodds, prob, match, known, stamp, scan_id,
+    logodds, prob, match, known, stamp, ever_hit, free_only_sum, spare_hits, scan_id,
     origin_x, origin_y, res,
     starts_xy, ends_xy, is_hit,
     hit_delta, miss_delta, lo_min, lo_max, stop_prob, match_floor,
@@ -96,6 +108,11 @@ def insert_rays(
         if r < 0 or r >= h or c < 0 or c >= w:
             outside += 1
             continue
+        if spare_hits and ever_hit[r, c] == 0 and stamp[r, c] != scan_id:
+            # A wall first seen now: undo the free space no-target rays carved into it earlier.
+            logodds[r, c] -= free_only_sum[r, c]
+            free_only_sum[r, c] = 0.0
+        ever_hit[r, c] = 1
         _apply(logodds, prob, match, known, stamp, r, c, hit_delta, lo_min, lo_max, scan_id, True, match_floor)
     # Misses along each ray (Amanatides-Woo traversal), excluding the hit cell itself.
     miss_id = scan_id  # hit cells carry scan_id; misses use the same id so each cell is updated once
@@ -133,7 +150,14 @@ def insert_rays(
             if 0 <= r < h and 0 <= c < w:
                 if free_only and prob[r, c] > stop_prob and known[r, c] == 1:
                     break
-                _apply(logodds, prob, match, known, stamp, r, c, miss_delta, lo_min, lo_max, miss_id, True, match_floor)
+                if free_only and spare_hits:
+                    if ever_hit[r, c] == 1:
+                        break
+                    free_only_sum[r, c] += _apply(logodds, prob, match, known, stamp, r, c, miss_delta, lo_min,
+                                                  lo_max, miss_id, True, match_floor)
+                else:
+                    _apply(logodds, prob, match, known, stamp, r, c, miss_delta, lo_min, lo_max, miss_id, True,
+                           match_floor)
             if at_end:
                 break
             if t_max_x < t_max_y:
@@ -185,6 +209,8 @@ class ProbabilityGrid:
         self.match = np.full((n, n), max(self.unknown_prob, self.match_floor), np.float32)
         self.known = np.zeros((n, n), np.uint8)
         self.stamp = np.full((n, n), -1, np.int32)
+        self.ever_hit = np.zeros((n, n), np.uint8)
+        self.free_only_sum = np.zeros((n, n), np.float32)
         self.num_insertions = 0
 
     @property
@@ -220,16 +246,25 @@ class ProbabilityGrid:
         self.match = grown(self.match, max(self.unknown_prob, self.match_floor))
         self.known = grown(self.known, 0)
         self.stamp = grown(self.stamp, -1)
+        self.ever_hit = grown(self.ever_hit, 0)
+        self.free_only_sum = grown(self.free_only_sum, 0.0)
         self.origin_xy = self.origin_xy - grow_lo * res
 
-    def insert(self, starts_xy: np.ndarray, ends_xy: np.ndarray, is_hit: np.ndarray, stop_prob: float) -> None:
-        """Insert one scan (rays in this grid's frame, metres); grows the grid as needed."""
+    def insert(
+        self, starts_xy: np.ndarray, ends_xy: np.ndarray, is_hit: np.ndarray, stop_prob: float, spare_hits: bool = False
+    ) -> None:
+        """Insert one scan (rays in this grid's frame, metres); grows the grid as needed.
+
+        ``spare_hits``: no-target free space never lowers a cell that has a hit, before or after
+        (see :func:`insert_rays`).
+        """
         if len(ends_xy) == 0:
             return
         pts = np.concatenate([starts_xy, ends_xy])
         self.ensure_contains(pts.min(axis=0), pts.max(axis=0))
         insert_rays(
-            self.logodds, self.prob, self.match, self.known, self.stamp, np.int32(self.num_insertions),
+            self.logodds, self.prob, self.match, self.known, self.stamp, self.ever_hit, self.free_only_sum,
+            bool(spare_hits), np.int32(self.num_insertions),
             float(self.origin_xy[0]), float(self.origin_xy[1]), self.resolution_m,
             np.ascontiguousarray(starts_xy, np.float64), np.ascontiguousarray(ends_xy, np.float64),
             np.ascontiguousarray(is_hit, np.bool_),

@@ -419,7 +419,8 @@ class LocalTrajectoryBuilder:
         self._bridge(node)
         starts, ends, is_hit = node.scan.rays_in(node.pose_local)
         for sm in self.active:
-            sm.grid.insert(starts, ends, is_hit, self.cfg.grid.free_ray_stop_probability)
+            sm.grid.insert(starts, ends, is_hit, self.cfg.grid.free_ray_stop_probability,
+                           self.cfg.grid.no_target_spares_hits)
             sm.num_scans += 1
             sm.node_ids.append(node.index)
             if sm.index not in node.submaps:

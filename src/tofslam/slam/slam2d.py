@@ -131,7 +131,7 @@ class Slam2D:
         for n, p in zip(nodes, poses):
             if n.inserted:
                 starts, ends, is_hit = n.scan.rays_in(p)
-                grid.insert(starts, ends, is_hit, g.free_ray_stop_probability)
+                grid.insert(starts, ends, is_hit, g.free_ray_stop_probability, g.no_target_spares_hits)
         prob, origin = grid.crop_known()
         return SlamOutput(
             trajectory=traj, poses_xy_yaw=poses, nodes=nodes, map_probability=prob, map_origin_xy=origin,
