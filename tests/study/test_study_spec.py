@@ -160,6 +160,15 @@ def test_inherited_rows_keep_their_relative_paths(tmp_path):
     assert spec.rows[0].layout == str((sub / "eight.yaml").resolve())
 
 
+def test_office_c_study_resolves_its_mission_and_needs_no_thesis_figures():
+    bench = Path(__file__).resolve().parents[2] / "benchmarks"
+    spec, _ = load_study(bench / "studies" / "office-c.yaml")
+    assert spec.simulation["mission"] == str((bench / "worlds" / "office-c.csv").resolve())
+    assert all(r.world == str((bench / "worlds" / "office-c.yaml").resolve()) for r in spec.rows)
+    assert {r.thesis.outcome for r in spec.rows} == {"not run"} and spec.rows[0].thesis.cell() == "not run"
+    assert spec.sim_config(spec.rows[0].world).mission == spec.simulation["mission"]
+
+
 def test_unknown_study_and_row_are_named():
     with pytest.raises(ConfigError, match="built-in: .*thesis-2d"):
         load_study("thesis-9d")

@@ -53,14 +53,15 @@ class ThesisFigures(StrictModel):
 
     Attributes:
         outcome: ``measured`` (it gives a cumulated RMS), ``failed`` (it could not tune or map
-            the setup) or ``lost`` (it mapped but lost track).
+            the setup), ``lost`` (it mapped but lost track) or ``not run`` (a setup the thesis
+            did not try: the default of a row without thesis figures, such as a new building's).
         rms_x_cm, rms_y_cm: per-axis RMS error (eq. 3.13), where the thesis gives them.
         cumulated_rms_cm: RMS x + RMS y (its "cumulated RMS error").
         source: table and section the figures come from.
         note: what else the thesis says about the row (grid size, misprints, the failure).
     """
 
-    outcome: Literal["measured", "failed", "lost"] = "measured"
+    outcome: Literal["measured", "failed", "lost", "not run"] = "measured"
     rms_x_cm: float | None = Field(None, gt=0.0)
     rms_y_cm: float | None = Field(None, gt=0.0)
     cumulated_rms_cm: float | None = Field(None, gt=0.0)
@@ -113,7 +114,7 @@ class StudyRow(StrictModel):
     mode: str | None = None
     cycle_ms: float | None = Field(None, gt=0.0)
     max_range_m: float | None = Field(None, gt=0.0)
-    thesis: ThesisFigures
+    thesis: ThesisFigures = Field(default_factory=lambda: ThesisFigures(outcome="not run", source="not in the thesis"))
 
     @model_validator(mode="after")
     def _dense_or_sparse(self) -> StudyRow:
@@ -340,7 +341,8 @@ def load_study(name_or_path: str | Path) -> tuple[StudySpec, Path]:
     """Load and check a study: the matrix, its ``simulation`` and ``emulate`` blocks, every row's
     world, layout and mode.
 
-    Relative world and layout paths of a row are taken relative to the file that lists the row.
+    Relative world and layout paths of a row, and a relative ``simulation.mission``, are taken
+    relative to the file that gives them.
 
     Returns:
         (the study, its file).
@@ -357,10 +359,14 @@ def load_study(name_or_path: str | Path) -> tuple[StudySpec, Path]:
 
 
 def _absolute_row_paths(data: dict, folder: Path) -> dict:
-    """Row worlds and layouts given as relative paths -> absolute, relative to the file naming them
-    (so rows inherited through ``base`` keep pointing where their own file meant)."""
+    """Row worlds and layouts, and the simulation's mission, given as relative paths -> absolute,
+    relative to the file naming them (so rows inherited through ``base`` keep pointing where their
+    own file meant)."""
     from tofslam.sensors.layout import is_generator
 
+    sim = data.get("simulation")
+    if isinstance(sim, dict) and isinstance(sim.get("mission"), str) and not Path(sim["mission"]).is_absolute():
+        data = {**data, "simulation": {**sim, "mission": str((folder / sim["mission"]).resolve())}}
     rows = data.get("rows")
     if not isinstance(rows, list):
         return data
