@@ -12,7 +12,8 @@ models and two ray sources (:mod:`tofslam.sensors.readings`), and two timings:
 
 Output: a sparse recording folder per docs/dev/INTERFACES.md: ``bag/`` with /tof/points,
 /imu, /ground_truth/pose and /tf_static (with the ``tof_NN`` frames added), ``layout.yaml``,
-``config.yaml``, ``summary.json``, and ``world.ply``/``mission.csv``/``imu_bias.csv`` copied when present.
+``config.yaml``, ``summary.json``, and ``world.ply``/``mission.csv``/``imu_bias.csv``/``vehicle.yaml`` copied
+when present.
 
 Inputs: our dense recordings, and the thesis's own Gazebo/PX4 ROS 1 bags (sensor_msgs/PointCloud
 lidars + /gazebo/link_states), which are converted to a temporary dense recording first
@@ -280,7 +281,7 @@ def _emulate(rec, out, cfg, layout, force, progress, warnings, t_start, recordin
                 if progress is not None and (k % 64 == 0 or k == len(starts) - 1):
                     progress("write", k + 1, len(starts))
         if rec.folder is not None:
-            for name in ("world.ply", "mission.csv", "imu_bias.csv"):
+            for name in ("world.ply", "mission.csv", "imu_bias.csv", "vehicle.yaml"):
                 src = rec.folder / name
                 if src.is_file():
                     shutil.copyfile(src, tmp / name)

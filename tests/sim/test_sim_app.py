@@ -37,7 +37,11 @@ def noise_free(room_world, tmp_path_factory):
 def test_recording_folder_and_bag_round_trip(noise_free):
     res = noise_free
     names = {p.name for p in res.out_dir.iterdir()}
-    assert names == {"bag", "world.ply", "mission.csv", "config.yaml", "summary.json"}
+    assert names == {"bag", "world.ply", "mission.csv", "config.yaml", "vehicle.yaml", "summary.json"}
+    # The rotor drag the SLAM's navigator reads: horizontal linear drag / mass of the default vehicle.
+    from tofslam.sim.vehicle import read_rotor_drag
+
+    assert read_rotor_drag(res.out_dir / "vehicle.yaml") == pytest.approx(0.2 / 1.5, rel=1e-5)
     rec = open_recording(res.out_dir)
     assert rec.folder == res.out_dir
     counts = {t: n for t, (_, n) in rec.topics.items()}

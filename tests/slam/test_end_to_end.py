@@ -110,8 +110,8 @@ def test_a_runaway_navigator_is_restarted_and_flagged(flight, monkeypatch):
 
     real = ins.InertialNavigator.update_pose
 
-    def runaway(self, stamp_ns, z, R):
-        d2 = real(self, stamp_ns, z, R)
+    def runaway(self, stamp_ns, z, R, *drag):
+        d2 = real(self, stamp_ns, z, R, *drag)
         self.x[7] += 0.3
         return d2
 

@@ -188,3 +188,30 @@ def test_the_state_summary_reports_roll_and_pitch_of_a_tilted_start():
     assert s["roll_deg"] == pytest.approx(3.0, abs=1e-6)
     assert s["pitch_deg"] == pytest.approx(-2.0, abs=1e-6)
     assert s["sd_tilt_x_deg"] == pytest.approx(1.0) and s["sd_vx_mps"] == pytest.approx(0.3)
+
+
+def _drag_flight(mu, v_x, bias_x, duration_s=20.0):
+    """A multirotor cruising at v_x along x: pitched so the thrust cancels the rotor drag, its body
+    specific force is R^T (0, 0, g), and its body x component equals -mu v_body_x (+ a bias)."""
+    theta = math.atan2(mu * v_x, G)  # g sin(theta) = mu v cos(theta) with v_body_x = v cos(theta)
+    t, gyro, acc = _stream(duration_s)
+    acc[:] = [-G * math.sin(theta) + bias_x, 0.0, G * math.cos(theta)]
+    return t, gyro, acc
+
+
+def test_rotor_drag_measures_the_velocity_that_position_fixes_cannot():
+    from dataclasses import replace
+
+    mu, v = 0.15, 1.2
+    t, gyro, acc = _drag_flight(mu, v, 0.0)
+    loose = np.diag([1e4, 1e4, 1e-4])  # no position information: a corridor along x, seen by nothing
+    for drag, expect in ((True, v), (False, 0.0)):
+        noise = replace(NOISE, initial_velocity_sigma=2.0, initial_accel_bias_sigma=0.01, rotor_drag=drag,
+                        rotor_drag_per_s=mu, rotor_drag_sigma=0.01)
+        nav = InertialNavigator(_ns(t), gyro, acc, noise, max_gap_s=0.1)
+        for k in range(1, 40):
+            stamp = T0 + k * 250_000_000
+            nav.update_pose(stamp, nav.predict_pose(stamp), loose)
+        # With drag aiding the filter finds the cruise speed from the accelerometer alone; without
+        # it the velocity stays at its initial zero (the level start took the tilt for level flight).
+        assert nav.velocity[0] == pytest.approx(expect, abs=0.05)

@@ -51,9 +51,9 @@ def test_ins_node_position_lies_between_prediction_and_match(flight, monkeypatch
     preds = []
     real = ins.InertialNavigator.update_pose
 
-    def recording(self, stamp_ns, z, R):
+    def recording(self, stamp_ns, z, R, *drag):
         preds.append(self.predict_pose(stamp_ns).copy())
-        return real(self, stamp_ns, z, R)
+        return real(self, stamp_ns, z, R, *drag)
 
     monkeypatch.setattr(ins.InertialNavigator, "update_pose", recording)
     used, matched = _run(flight, monkeypatch, True, estimator="ins")

@@ -8,8 +8,8 @@ a thread of its own). The folder appears only when everything succeeded
 (:func:`tofslam.io.output.staged_output_dir`).
 
 Recording folder (INTERFACES.md): ``bag/`` (ROS 2 MCAP) or ``recording.bag`` (ROS 1),
-``world.ply``, ``mission.csv``, ``config.yaml`` (effective), ``summary.json``,
-``trajectory.png``.
+``world.ply``, ``mission.csv``, ``config.yaml`` (effective), ``vehicle.yaml`` (the rotor drag the
+SLAM's navigator uses), ``summary.json``, ``trajectory.png``.
 """
 
 from __future__ import annotations
@@ -31,6 +31,7 @@ from tofslam.sim.config import SimConfig
 from tofslam.sim.flight import FlightLog, fly, stamps_for
 from tofslam.sim.mission import Mission, load_mission
 from tofslam.sim.planner import ReferenceTrajectory, check_mission_clearance, plan_reference
+from tofslam.sim.vehicle import vehicle_yaml
 
 if TYPE_CHECKING:
     from tofslam.sim.imu import ImuBiasTrack
@@ -279,7 +280,8 @@ def simulate(
 
 
 class _SideFiles(threading.Thread):
-    """world.ply, mission.csv, config.yaml, imu_bias.csv (with IMU noise) and trajectory.png, off the main thread."""
+    """world.ply, mission.csv, config.yaml, vehicle.yaml, imu_bias.csv (with IMU noise) and trajectory.png, off the
+    main thread."""
 
     def __init__(self, folder: Path, world, mission: Mission, config: SimConfig, log: FlightLog, plot: bool,
                  imu_bias: ImuBiasTrack | None = None) -> None:
@@ -293,6 +295,7 @@ class _SideFiles(threading.Thread):
             world.export(folder / "world.ply")
             atomic_write_text(folder / "mission.csv", mission.to_csv())
             atomic_write_text(folder / "config.yaml", model_to_yaml(config))
+            atomic_write_text(folder / "vehicle.yaml", vehicle_yaml(config.vehicle))
             if imu_bias is not None:  # the biases in the IMU readings, to check an estimator's against
                 atomic_write_text(folder / "imu_bias.csv", imu_bias.to_csv())
             if plot:

@@ -11,9 +11,12 @@ Contacts are disabled (the body is a free flyer; clearance is checked geometrica
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
+from pydantic import Field
 
+from tofslam.config import StrictModel, read_yaml, validate_model
 from tofslam.sim.config import VehicleConfig
 
 GRAVITY_MPS2 = 9.81
@@ -110,3 +113,38 @@ def build_model(vehicle: VehicleConfig, physics_rate_hz: float):
 def hover_thrust_per_rotor_n(vehicle: VehicleConfig) -> float:
     """Thrust each rotor gives in a level hover, newtons."""
     return vehicle.mass_kg * GRAVITY_MPS2 / 4.0
+
+
+class VehicleFile(StrictModel):
+    """``vehicle.yaml``: what a recording tells the SLAM about the vehicle that flew it.
+
+    Attributes:
+        rotor_drag_per_s: horizontal linear drag over mass, 1/s (mean of body x and y): the
+            horizontal body specific force is minus this times the body airspeed.
+        mass_kg, linear_drag_n_s_m: the simulated vehicle's values it comes from.
+    """
+
+    rotor_drag_per_s: float = Field(gt=0.0)
+    mass_kg: float = Field(gt=0.0)
+    linear_drag_n_s_m: tuple[float, float, float]
+
+
+def vehicle_yaml(vehicle: VehicleConfig) -> str:
+    """The text of ``vehicle.yaml`` for a simulated vehicle (written beside its recording)."""
+    mu = 0.5 * (vehicle.linear_drag_n_s_m[0] + vehicle.linear_drag_n_s_m[1]) / vehicle.mass_kg
+    d = ", ".join(f"{v:g}" for v in vehicle.linear_drag_n_s_m)
+    return (
+        "# The simulated vehicle, for the SLAM's rotor-drag aided navigator (imu.rotor_drag): its\n"
+        "# horizontal body specific force is -rotor_drag_per_s x body airspeed (linear drag / mass).\n"
+        f"rotor_drag_per_s: {mu:.6g}\nmass_kg: {vehicle.mass_kg:g}\nlinear_drag_n_s_m: [{d}]\n"
+    )
+
+
+def read_rotor_drag(path: Path) -> float:
+    """The drag coefficient of a ``vehicle.yaml`` (1/s).
+
+    Raises:
+        ConfigError: unreadable file, missing or invalid key (named, with its line).
+    """
+    data, lines = read_yaml(path)
+    return validate_model(VehicleFile, data, str(path), lines).rotor_drag_per_s

@@ -191,7 +191,31 @@ class _Inputs:
         return ", ".join(sorted(self.rec.topics)) or "none"
 
 
-def _navigator(imu, cfg: SlamConfig, report: InputReport) -> InertialNavigator:
+def _rotor_drag(inp, cfg: SlamConfig, report: InputReport) -> float | None:
+    """The drag coefficient for rotor-drag aiding: the config's, else vehicle.yaml's, else None (off)."""
+    c = cfg.imu
+    if not c.rotor_drag:
+        return None
+    if c.rotor_drag_per_s is not None:
+        report.lines.append(f"rotor drag {c.rotor_drag_per_s:.3g} 1/s (imu.rotor_drag_per_s)")
+        return c.rotor_drag_per_s
+    path = inp.beside("vehicle.yaml")
+    if path is None:
+        report.lines.append("rotor drag aiding off: no imu.rotor_drag_per_s and no vehicle.yaml beside the recording")
+        return None
+    from tofslam.errors import TofslamError
+    from tofslam.sim.vehicle import read_rotor_drag
+
+    try:
+        mu = read_rotor_drag(path)
+    except TofslamError as exc:
+        report.warn(f"{path}: not used, rotor drag aiding off ({exc})")
+        return None
+    report.lines.append(f"rotor drag {mu:.3g} 1/s ({path.name})")
+    return mu
+
+
+def _navigator(imu, cfg: SlamConfig, report: InputReport, drag_per_s: float | None = None) -> InertialNavigator:
     c = cfg.imu
     gyro_n, accel_n = c.gyro_noise_density_rad_s_sqrt_hz, c.accel_noise_density_m_s2_sqrt_hz
     if c.use_message_covariance and len(imu) > 1:
@@ -211,15 +235,17 @@ def _navigator(imu, cfg: SlamConfig, report: InputReport) -> InertialNavigator:
         initial_tilt_sigma=math.radians(c.initial_tilt_sigma_deg), initial_gyro_bias_sigma=c.initial_gyro_bias_sigma_rad_s,
         initial_accel_bias_sigma=c.initial_accel_bias_sigma_mps2, gap_accel_sigma=c.gap_accel_sigma_mps2,
         gap_rate_sigma=c.gap_rate_sigma_rad_s, vertical_velocity_sigma=c.vertical_velocity_sigma_mps,
+        rotor_drag=c.rotor_drag and drag_per_s is not None, rotor_drag_per_s=drag_per_s,
+        rotor_drag_sigma=c.rotor_drag_sigma_mps2, rotor_drag_window_s=c.rotor_drag_window_s,
     )
     return InertialNavigator(imu.stamps_ns, imu.angular_velocity_xyz, imu.linear_acceleration_xyz, noise, c.max_gap_s,
                              c.level_window_s)
 
 
-def _attitude(imu, cfg: SlamConfig, report: InputReport):
+def _attitude(imu, cfg: SlamConfig, report: InputReport, inp=None):
     c = cfg.imu
     if c.estimator == "ins":
-        return _navigator(imu, cfg, report)
+        return _navigator(imu, cfg, report, _rotor_drag(inp, cfg, report) if inp is not None else None)
     bias = rest_gyro_bias(imu.stamps_ns, imu.angular_velocity_xyz, imu.linear_acceleration_xyz, c.rest_bias_window_s,
                           c.rest_max_rate_rad_s, c.rest_max_accel_std_mps2)
     if bias is not None:
@@ -271,7 +297,7 @@ def _run_sparse(inp: _Inputs, config, report: InputReport, progress: Progress | 
     n_hits = int(rays.is_hit.sum())
     if n_hits == 0:
         raise SlamError(f"{inp.source}: no valid range readings (every reading has no target or is out of range)")
-    track = _attitude(imu, cfg, report)
+    track = _attitude(imu, cfg, report, inp)
     inside = (rays.stamps_ns >= imu.stamps_ns[0]) & (rays.stamps_ns <= imu.stamps_ns[-1])
     if not np.all(inside):
         report.warn(f"{int(np.sum(~inside))} readings outside the IMU's time span were skipped")
@@ -302,7 +328,7 @@ def _run_dense(inp: _Inputs, config, report: InputReport, progress: Progress | N
     tf = inp.tf_static()
     read_s = time.perf_counter() - t_read
     analyse_imu(imu.stamps_ns, cfg.imu.max_gap_s, int(imu.stamps_ns[0]), report)
-    track = _attitude(imu, cfg, report)
+    track = _attitude(imu, cfg, report, inp)
     topics, total = inp.dense_topics_and_count()
     frames: dict[str, np.ndarray] = {}
     slam = Slam2D(cfg, track)

@@ -138,6 +138,38 @@ class ImuConfig(StrictModel):
     vertical_velocity_sigma_mps: float = Field(
         0.5, gt=0.0, description="ins: zero-vertical-velocity pseudo-measurement at each scan (the height is not measured)"
     )
+    rotor_drag: bool = Field(
+        True,
+        description="ins: rotor-drag velocity aiding. A multirotor's horizontal body specific force is -drag x body "
+                    "airspeed (+ accelerometer bias), so the accelerometer measures the velocity where the scans leave "
+                    "it open (a corridor, a room wider than the reach). Needs the drag coefficient: "
+                    "rotor_drag_per_s, or the vehicle.yaml a simulated recording carries; without either it is off",
+    )
+    rotor_drag_per_s: float | None = Field(
+        None, gt=0.0,
+        description="ins: the vehicle's drag coefficient (1/s: linear drag force / mass / airspeed, from a "
+                    "calibration flight); null = from vehicle.yaml beside the recording",
+    )
+    rotor_drag_sigma_mps2: float = Field(
+        0.03, gt=0.0,
+        description="ins: std of the drag model's specific force (gusts, unmodelled aerodynamics; the simulator's "
+                    "wind leaves 0.02 m/s^2)",
+    )
+    rotor_drag_window_s: float = Field(0.2, gt=0.0, description="ins: the specific force is averaged over this window")
+    rotor_drag_when: Literal["always", "weak_match", "open_direction"] = Field(
+        "open_direction",
+        description="ins: where the drag measurement is applied: at every match; at matches that leave the velocity "
+                    "open (degenerate, or flagged low-score / unmapped); or, on a degenerate match, only along its "
+                    "open direction (flagged matches: fully). Measured (physical seeds 0-2 / office-c seeds 0-2 / "
+                    "thesis-2d seed 0, rows capped at 3 m): off 2328 / 3875 / 209 cm; always 2136 / 3074 / 229; "
+                    "weak_match 2319 / 2874 / 223; open_direction 2377 / 3330 / 228 with thesis-2d's targets kept "
+                    "(13) and office-c rows over 10 m off 10 -> 3 of 18",
+    )
+    rotor_drag_min_excitation_m2_s2: float = Field(
+        20.0, gt=0.0,
+        description="ins: an estimated drag coefficient is used once the sum of squared body speeds over the nodes "
+                    "that estimate it reaches this (enough motion to see the drag)",
+    )
 
 
 class ScanConfig(StrictModel):

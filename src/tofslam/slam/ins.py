@@ -53,6 +53,10 @@ class InsNoise:
         initial_accel_bias_sigma: m/s^2.
         gap_accel_sigma: m/s^2 and gap_rate_sigma: rad/s, unknown motion assumed across an IMU gap.
         vertical_velocity_sigma: m/s, the zero-vertical-velocity pseudo-measurement.
+        rotor_drag: aid the velocity with the rotor-drag model (:meth:`InertialNavigator.update_pose`);
+        rotor_drag_per_s: its coefficient, 1/s (drag force / mass / airspeed; None = off);
+        rotor_drag_sigma: m/s^2, the model's specific-force std; rotor_drag_window_s: the specific
+        force is averaged over this window.
     """
 
     gyro_noise: float
@@ -66,6 +70,10 @@ class InsNoise:
     gap_accel_sigma: float
     gap_rate_sigma: float
     vertical_velocity_sigma: float
+    rotor_drag: bool = False
+    rotor_drag_per_s: float | None = None
+    rotor_drag_sigma: float = 0.03
+    rotor_drag_window_s: float = 0.2
 
 
 @nb.njit(cache=True, inline="always")
@@ -394,23 +402,70 @@ class InertialNavigator:
             H[2, 6 + k] = (_yaw_of(Rp) - _yaw_of(Rm)) / (2 * eps)
         return H
 
-    def update_pose(self, stamp_ns: int, z: np.ndarray, R: np.ndarray) -> float:
+    # -- rotor drag ---------------------------------------------------------------------------
+    def _mean_specific_force(self) -> np.ndarray:
+        """(3,) body specific force averaged over the drag window ending at the current time."""
+        hi = max(self.k_next, 1)
+        lo = int(np.searchsorted(self.t_s, self.t - self.noise.rotor_drag_window_s))
+        lo = min(lo, hi - 1)
+        return self.accel[lo:hi].mean(axis=0)
+
+    @property
+    def drag_per_s(self) -> float | None:
+        """The rotor-drag coefficient in use (1/s), or None when drag aiding is off."""
+        return self.noise.rotor_drag_per_s if self.noise.rotor_drag else None
+
+    def _drag_rows(self, mu: float) -> tuple[np.ndarray, np.ndarray]:
+        """Residual (2,) and Jacobian (2, 15) of the rotor-drag measurement of the body specific force.
+
+        h = -mu (R^T v)_xy + ba_xy. With the global attitude error (R_true = Exp(dtheta) R),
+        R_true^T v = R^T v + R^T [v]x dtheta.
+        """
+        Rm = self.rotation
+        v = self.x[7:10]
+        h = -mu * (Rm.T @ v) + self.x[13:16]
+        r = self._mean_specific_force()[:2] - h[:2]
+        vx = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
+        H = np.zeros((2, 15))
+        H[:, 3:6] = -mu * Rm.T[:2]
+        H[:, 6:9] = -mu * (Rm.T @ vx)[:2]
+        H[0, 12] = H[1, 13] = 1.0
+        return r, H
+
+    def update_pose(self, stamp_ns: int, z: np.ndarray, R: np.ndarray, use_drag: bool = True,
+                    drag_direction: np.ndarray | None = None) -> float:
         """Kalman update with a measured (x, y, yaw) ``z`` of covariance ``R`` (3, 3) at ``stamp_ns``.
 
-        A zero-vertical-velocity pseudo-measurement rides along (the height channel is otherwise blind).
+        A zero-vertical-velocity pseudo-measurement rides along (the height channel is otherwise
+        blind), and with rotor drag on (and a coefficient known) the drag measurement of the
+        horizontal body velocity (:meth:`_drag_rows`).
 
         Returns:
             The pose measurement's squared Mahalanobis distance from the prediction (chi^2, 3 dof).
         """
         self._rewind_to(stamp_ns)
-        H3 = self._pose_jacobian()
-        H = np.zeros((4, 15))
-        H[:3] = H3
+        mu = self.drag_per_s if use_drag else None
+        m = 4 if mu is None else (5 if drag_direction is not None else 6)
+        H = np.zeros((m, 15))
+        H[:3] = self._pose_jacobian()
         H[3, 5] = 1.0
-        r = np.append(self._residual(z), -self.x[9])
-        Rf = np.zeros((4, 4))
+        r = np.zeros(m)
+        r[:3] = self._residual(z)
+        r[3] = -self.x[9]
+        Rf = np.zeros((m, m))
         Rf[:3, :3] = R
         Rf[3, 3] = self.noise.vertical_velocity_sigma**2
+        if mu is not None:
+            rd, Hd = self._drag_rows(mu)
+            if drag_direction is not None:
+                # Only along a map-frame direction (the one the scan left open): the body-frame
+                # rows turned by the heading, then projected.
+                c, sn = math.cos(self.yaw), math.sin(self.yaw)
+                u = np.asarray(drag_direction, np.float64)
+                ub = np.array([c * u[0] + sn * u[1], -sn * u[0] + c * u[1]])  # the direction in the body frame
+                rd, Hd = np.array([ub @ rd]), (ub @ Hd)[None, :]
+            r[4:], H[4:] = rd, Hd
+            Rf[4:, 4:] = np.eye(m - 4) * self.noise.rotor_drag_sigma**2
         S = H @ self.P @ H.T + Rf
         d2 = float(r[:3] @ np.linalg.solve(S[:3, :3], r[:3]))
         K = np.linalg.solve(S, H @ self.P).T

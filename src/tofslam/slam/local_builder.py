@@ -452,7 +452,11 @@ class LocalTrajectoryBuilder:
         if degenerate:
             R[:2, :2] += (cfg.pose_graph.degenerate_sigma_m**2) * np.outer(ddir, ddir)
         R[2, 2] = res.yaw_variance(math.radians(cfg.matcher.yaw_sigma_deg))
-        if self.ins.update_pose(t_ref, pose, R) > cfg.matcher.max_innovation_chi2:
+        # Rotor drag (when the navigator has a coefficient): where the scan leaves the velocity open.
+        when = cfg.imu.rotor_drag_when
+        use_drag = when == "always" or degenerate or bool(flags)
+        direction = ddir if when == "open_direction" and degenerate and not flags else None
+        if self.ins.update_pose(t_ref, pose, R, use_drag, direction) > cfg.matcher.max_innovation_chi2:
             flags.append("inconsistent")
         x = self.ins.x
         return np.array([x[4], x[5], wrap_angle(self.ins.yaw)])
