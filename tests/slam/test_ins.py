@@ -215,3 +215,48 @@ def test_rotor_drag_measures_the_velocity_that_position_fixes_cannot():
         # With drag aiding the filter finds the cruise speed from the accelerometer alone; without
         # it the velocity stays at its initial zero (the level start took the tilt for level flight).
         assert nav.velocity[0] == pytest.approx(expect, abs=0.05)
+
+
+def test_rotor_drag_along_a_direction_corrects_only_that_direction():
+    from dataclasses import replace
+
+    mu, v = 0.15, 1.2
+    t, gyro, acc = _drag_flight(mu, v, 0.0)
+    loose = np.diag([1e4, 1e4, 1e-4])
+    noise = replace(NOISE, initial_velocity_sigma=2.0, initial_accel_bias_sigma=0.01, rotor_drag=True,
+                    rotor_drag_per_s=mu, rotor_drag_sigma=0.01)
+    for direction, expect in (((1.0, 0.0), v), ((0.0, 1.0), 0.0)):
+        nav = InertialNavigator(_ns(t), gyro, acc, noise, max_gap_s=0.1)
+        for k in range(1, 40):
+            stamp = T0 + k * 250_000_000
+            nav.update_pose(stamp, nav.predict_pose(stamp), loose, drag_direction=np.array(direction))
+        # The cruise is along x: a drag measurement along y says nothing about it.
+        assert nav.velocity[0] == pytest.approx(expect, abs=0.05)
+        assert abs(nav.velocity[1]) < 0.05
+
+
+def test_the_drag_coefficient_comes_from_the_config_or_vehicle_yaml_beside_the_recording(tmp_path):
+    from tofslam.slam.app import _rotor_drag
+    from tofslam.slam.config import family_defaults
+    from tofslam.slam.diagnostics import InputReport
+
+    class Inp:
+        def __init__(self, folder):
+            self.folder = folder
+
+        def beside(self, name):
+            p = tmp_path / name
+            return p if p.is_file() else None
+
+    cfg = family_defaults("multizone")
+    report = InputReport()
+    assert _rotor_drag(Inp(tmp_path), cfg, report) is None and "rotor drag aiding off" in report.lines[-1]
+    (tmp_path / "vehicle.yaml").write_text("rotor_drag_per_s: 0.2\nmass_kg: 1.5\nlinear_drag_n_s_m: [0.3, 0.3, 0.4]\n")
+    assert _rotor_drag(Inp(tmp_path), cfg, report) == 0.2 and report.lines[-1] == "rotor drag 0.2 1/s (vehicle.yaml)"
+    given = cfg.model_copy(update={"imu": cfg.imu.model_copy(update={"rotor_drag_per_s": 0.1})})
+    assert _rotor_drag(Inp(tmp_path), given, report) == 0.1  # the config wins
+    (tmp_path / "vehicle.yaml").write_text("rotor_drag_per_s: -1\nmass_kg: 1.5\nlinear_drag_n_s_m: [0.3, 0.3, 0.4]\n")
+    assert _rotor_drag(Inp(tmp_path), cfg, report) is None
+    assert "vehicle.yaml" in report.warnings[-1] and "rotor_drag_per_s" in report.warnings[-1]
+    off = cfg.model_copy(update={"imu": cfg.imu.model_copy(update={"rotor_drag": False})})
+    assert _rotor_drag(Inp(tmp_path), off, report) is None

@@ -12,6 +12,14 @@ unlike a complementary filter it does not mistake sustained horizontal accelerat
 tilt. The height is not measured by a horizontal range array; a loose pseudo-measurement of
 zero vertical velocity keeps the vertical channel bounded.
 
+Rotor drag: a multirotor's thrust acts along its body z axis, so the horizontal body specific
+force is the drag alone, close to ``-mu * body airspeed`` (Leishman et al., "Quadrotors and
+accelerometers: state estimation with an improved dynamic model", IEEE CSM 2014). With the
+coefficient known (``imu.rotor_drag_per_s`` or the recording's ``vehicle.yaml``) each scan update
+can carry that measurement of the velocity, which bounds the dead-reckoning drift where a scan
+leaves a direction open (a corridor, a room wider than the reach): without it a 0.05 m/s^2 bias
+error grows into metres per second there (office-c, unseen: runs 100-400 m off).
+
 This replaces the loosely coupled pair "complementary attitude filter + horizontal Kalman
 filter": with an IMU the quality of a flight controller's the predicted motion over a scan
 (0.1-0.5 s) is good to millimetres, and weighting it properly against the matcher keeps the
