@@ -162,8 +162,8 @@ class ImuConfig(StrictModel):
                     "open (degenerate, or flagged low-score / unmapped); or, on a degenerate match, only along its "
                     "open direction (flagged matches: fully). Measured (physical seeds 0-2 / office-c seeds 0-2 / "
                     "thesis-2d seed 0, rows capped at 3 m): off 2328 / 3875 / 209 cm; always 2136 / 3074 / 229; "
-                    "weak_match 2319 / 2874 / 223; open_direction 2377 / 3330 / 228 with thesis-2d's targets kept "
-                    "(13) and office-c rows over 10 m off 10 -> 3 of 18",
+                    "weak_match 2319 / 2874 / 223; open_direction 2381 / 3250 / 220 with thesis-2d's targets kept "
+                    "(13) and office-c runs over 10 m off 10 -> 4 of 18 (mu 0.133 1/s, the simulator's vehicle)",
     )
     rotor_drag_min_excitation_m2_s2: float = Field(
         20.0, gt=0.0,
