@@ -206,8 +206,8 @@ def test_rotor_drag_measures_the_velocity_that_position_fixes_cannot():
     t, gyro, acc = _drag_flight(mu, v, 0.0)
     loose = np.diag([1e4, 1e4, 1e-4])  # no position information: a corridor along x, seen by nothing
     for drag, expect in ((True, v), (False, 0.0)):
-        noise = replace(NOISE, initial_velocity_sigma=2.0, initial_accel_bias_sigma=0.01, rotor_drag=drag,
-                        rotor_drag_per_s=mu, rotor_drag_sigma=0.01)
+        noise = replace(NOISE, initial_velocity_sigma=2.0, initial_accel_bias_sigma=0.01,
+                        rotor_drag_per_s=mu if drag else None, rotor_drag_sigma=0.01)
         nav = InertialNavigator(_ns(t), gyro, acc, noise, max_gap_s=0.1)
         for k in range(1, 40):
             stamp = T0 + k * 250_000_000
@@ -223,8 +223,8 @@ def test_rotor_drag_along_a_direction_corrects_only_that_direction():
     mu, v = 0.15, 1.2
     t, gyro, acc = _drag_flight(mu, v, 0.0)
     loose = np.diag([1e4, 1e4, 1e-4])
-    noise = replace(NOISE, initial_velocity_sigma=2.0, initial_accel_bias_sigma=0.01, rotor_drag=True,
-                    rotor_drag_per_s=mu, rotor_drag_sigma=0.01)
+    noise = replace(NOISE, initial_velocity_sigma=2.0, initial_accel_bias_sigma=0.01, rotor_drag_per_s=mu,
+                    rotor_drag_sigma=0.01)
     for direction, expect in (((1.0, 0.0), v), ((0.0, 1.0), 0.0)):
         nav = InertialNavigator(_ns(t), gyro, acc, noise, max_gap_s=0.1)
         for k in range(1, 40):

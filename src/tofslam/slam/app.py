@@ -191,7 +191,7 @@ class _Inputs:
         return ", ".join(sorted(self.rec.topics)) or "none"
 
 
-def _rotor_drag(inp, cfg: SlamConfig, report: InputReport) -> float | None:
+def _rotor_drag(inp: _Inputs, cfg: SlamConfig, report: InputReport) -> float | None:
     """The drag coefficient for rotor-drag aiding: the config's, else vehicle.yaml's, else None (off)."""
     c = cfg.imu
     if not c.rotor_drag:
@@ -235,17 +235,16 @@ def _navigator(imu, cfg: SlamConfig, report: InputReport, drag_per_s: float | No
         initial_tilt_sigma=math.radians(c.initial_tilt_sigma_deg), initial_gyro_bias_sigma=c.initial_gyro_bias_sigma_rad_s,
         initial_accel_bias_sigma=c.initial_accel_bias_sigma_mps2, gap_accel_sigma=c.gap_accel_sigma_mps2,
         gap_rate_sigma=c.gap_rate_sigma_rad_s, vertical_velocity_sigma=c.vertical_velocity_sigma_mps,
-        rotor_drag=c.rotor_drag and drag_per_s is not None, rotor_drag_per_s=drag_per_s,
-        rotor_drag_sigma=c.rotor_drag_sigma_mps2, rotor_drag_window_s=c.rotor_drag_window_s,
+        rotor_drag_per_s=drag_per_s, rotor_drag_sigma=c.rotor_drag_sigma_mps2, rotor_drag_window_s=c.rotor_drag_window_s,
     )
     return InertialNavigator(imu.stamps_ns, imu.angular_velocity_xyz, imu.linear_acceleration_xyz, noise, c.max_gap_s,
                              c.level_window_s)
 
 
-def _attitude(imu, cfg: SlamConfig, report: InputReport, inp=None):
+def _attitude(imu, cfg: SlamConfig, report: InputReport, inp: _Inputs):
     c = cfg.imu
     if c.estimator == "ins":
-        return _navigator(imu, cfg, report, _rotor_drag(inp, cfg, report) if inp is not None else None)
+        return _navigator(imu, cfg, report, _rotor_drag(inp, cfg, report))
     bias = rest_gyro_bias(imu.stamps_ns, imu.angular_velocity_xyz, imu.linear_acceleration_xyz, c.rest_bias_window_s,
                           c.rest_max_rate_rad_s, c.rest_max_accel_std_mps2)
     if bias is not None:

@@ -61,8 +61,8 @@ class InsNoise:
         initial_accel_bias_sigma: m/s^2.
         gap_accel_sigma: m/s^2 and gap_rate_sigma: rad/s, unknown motion assumed across an IMU gap.
         vertical_velocity_sigma: m/s, the zero-vertical-velocity pseudo-measurement.
-        rotor_drag: aid the velocity with the rotor-drag model (:meth:`InertialNavigator.update_pose`);
-        rotor_drag_per_s: its coefficient, 1/s (drag force / mass / airspeed; None = off);
+        rotor_drag_per_s: the rotor-drag coefficient, 1/s (drag force / mass / airspeed), which
+            aids the velocity (:meth:`InertialNavigator.update_pose`); None = no drag aiding;
         rotor_drag_sigma: m/s^2, the model's specific-force std; rotor_drag_window_s: the specific
         force is averaged over this window.
     """
@@ -78,7 +78,6 @@ class InsNoise:
     gap_accel_sigma: float
     gap_rate_sigma: float
     vertical_velocity_sigma: float
-    rotor_drag: bool = False
     rotor_drag_per_s: float | None = None
     rotor_drag_sigma: float = 0.03
     rotor_drag_window_s: float = 0.2
@@ -421,7 +420,7 @@ class InertialNavigator:
     @property
     def drag_per_s(self) -> float | None:
         """The rotor-drag coefficient in use (1/s), or None when drag aiding is off."""
-        return self.noise.rotor_drag_per_s if self.noise.rotor_drag else None
+        return self.noise.rotor_drag_per_s
 
     def _drag_rows(self, mu: float) -> tuple[np.ndarray, np.ndarray]:
         """Residual (2,) and Jacobian (2, 15) of the rotor-drag measurement of the body specific force.
