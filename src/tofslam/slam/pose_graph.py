@@ -180,9 +180,10 @@ class PoseGraph:
 
         A stretch of low-quality nodes (dead reckoning, few hits, a diverged filter, a gap in the
         data), timed from the last good node before it, can leave the pose metres off while the
-        local map built meanwhile still matches well: the nodes after it look confident. They are verified again at the first node (after the stretch) tied by an
-        accepted closure (one the optimized graph agrees with) to a submap begun before the stretch,
-        or at the first submap (after it) that a node from before the stretch closed against. Only
+        local map built meanwhile still matches well: the nodes after it look confident. They are
+        verified again at the first node (after the stretch) tied by an accepted closure (one the
+        optimized graph agrees with) to a submap begun before the stretch, or at the first submap
+        (after it) that a node from before the stretch closed against. Only
         the flags that make the local builder distrust its prediction start a stretch
         (``UNCERTAIN_FLAGS``), not 'unmapped' (new ground) or 'inconsistent' alone.
         Runs on the final graph, so it knows every closure. Returns the number of nodes flagged.
@@ -193,9 +194,11 @@ class PoseGraph:
             return 0
         weak = np.array([any(f in UNCERTAIN_FLAGS for f in n.flags) for n in nodes])
         stamps = np.array([n.stamp_ns for n in nodes], np.int64)
-        span = {k: (min(sm.node_ids), max(sm.node_ids)) for k, sm in enumerate(self._submaps) if sm.node_ids}
+        first_node = {k: min(sm.node_ids) for k, sm in enumerate(self._submaps) if sm.node_ids}
         ok = self.closure_residuals() <= lc.verified_max_residual_m
-        bridges = [(c.node, span[c.submap]) for c, good in zip(self.closures, ok) if good and c.submap in span]
+        # (closing node, first node of the submap it closed against) of every accepted closure.
+        bridges = [(c.node, first_node[c.submap]) for c, good in zip(self.closures, ok)
+                   if good and c.submap in first_node]
         n_flagged = 0
         i, n = 0, len(nodes)
         while i < n:
@@ -212,8 +215,8 @@ class PoseGraph:
             # From the last trusted node before the stretch: a data gap is dead reckoning too.
             if (stamps[b] - stamps[max(a - 1, 0)]) * 1e-9 < lc.unverified_after_s:
                 continue
-            after = [node for node, (first, last) in bridges if node > b and first < a]
-            after += [first for node, (first, last) in bridges if node < a and first > b]
+            after = [node for node, first in bridges if node > b and first < a]
+            after += [first for node, first in bridges if node < a and first > b]
             until = min(after) if after else n
             # Good nodes inside the stretch are unverified too.
             for k in range(a, until):
