@@ -22,7 +22,7 @@ app = typer.Typer(
 )
 
 # The stage modules, in the order their commands appear in --help.
-_COMMAND_MODULES = ("pipeline", "world", "simulate", "convert", "layout", "emulate", "slam", "evaluate", "study")
+_COMMAND_MODULES = ("pipeline", "world", "simulate", "convert", "layout", "emulate", "calibrate", "slam", "evaluate", "study")
 
 for _name in _COMMAND_MODULES:
     importlib.import_module(f"tofslam.cli.{_name}").register(app)

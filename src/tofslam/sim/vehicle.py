@@ -121,12 +121,13 @@ class VehicleFile(StrictModel):
     Attributes:
         rotor_drag_per_s: horizontal linear drag over mass, 1/s (mean of body x and y): the
             horizontal body specific force is minus this times the body airspeed.
-        mass_kg, linear_drag_n_s_m: the simulated vehicle's values it comes from.
+        mass_kg, linear_drag_n_s_m: the simulated vehicle's values it comes from (absent when
+            the coefficient was calibrated from a flight, ``tofslam calibrate drag``).
     """
 
     rotor_drag_per_s: float = Field(gt=0.0)
-    mass_kg: float = Field(gt=0.0)
-    linear_drag_n_s_m: tuple[float, float, float]
+    mass_kg: float | None = Field(None, gt=0.0)
+    linear_drag_n_s_m: tuple[float, float, float] | None = None
 
 
 def vehicle_yaml(vehicle: VehicleConfig) -> str:

@@ -143,12 +143,13 @@ class ImuConfig(StrictModel):
         description="ins: rotor-drag velocity aiding. A multirotor's horizontal body specific force is -drag x body "
                     "airspeed (+ accelerometer bias), so the accelerometer measures the velocity where the scans leave "
                     "it open (a corridor, a room wider than the reach). Needs the drag coefficient: "
-                    "rotor_drag_per_s, or the vehicle.yaml a simulated recording carries; without either it is off",
+                    "rotor_drag_per_s, or the vehicle.yaml beside the recording (a simulated flight carries one; "
+                    "`tofslam calibrate drag` writes one for a real vehicle); without either it is off",
     )
     rotor_drag_per_s: float | None = Field(
         None, gt=0.0,
         description="ins: the vehicle's drag coefficient (1/s: linear drag force / mass / airspeed, from a "
-                    "calibration flight); null = from vehicle.yaml beside the recording",
+                    "calibration flight, `tofslam calibrate drag`); null = from vehicle.yaml beside the recording",
     )
     rotor_drag_sigma_mps2: float = Field(
         0.03, gt=0.0,
