@@ -109,6 +109,8 @@ loop_closure:
   unverified_after_s: 2.0
   unverified_gap_nodes: 2
   verified_max_residual_m: 0.15
+  conflict_share: 0.5
+  conflict_min_age_s: 10.0
 pose_graph:
   intra_translation_sigma_m: 0.05
   intra_rotation_sigma_deg: 1.0

@@ -68,11 +68,11 @@ def test_cli_writes_a_complete_run_folder(flight, tmp_path):
     traj = read_tum(out / "trajectory.tum")
     rows = (out / "quality.csv").read_text().strip().splitlines()
     assert len(rows) == len(traj) + 1 and rows[0].startswith("t,x,y,yaw,score")
-    assert rows[0].endswith(",n_free,vx_mps,vy_mps,roll_deg,pitch_deg,gyro_bias_x_rad_s,gyro_bias_y_rad_s,"
+    assert rows[0].endswith(",n_free,map_conflict,vx_mps,vy_mps,roll_deg,pitch_deg,gyro_bias_x_rad_s,gyro_bias_y_rad_s,"
                             "gyro_bias_z_rad_s,accel_bias_x_mps2,accel_bias_y_mps2,accel_bias_z_mps2,sd_vx_mps,"
                             "sd_vy_mps,sd_tilt_x_deg,sd_tilt_y_deg,sd_gyro_bias_x_rad_s,sd_gyro_bias_y_rad_s,"
                             "sd_gyro_bias_z_rad_s,sd_accel_bias_x_mps2,sd_accel_bias_y_mps2,sd_accel_bias_z_mps2")
-    assert all(len(r.split(",")) == 32 for r in rows)
+    assert all(len(r.split(",")) == 33 for r in rows)
     assert (out / "recording.txt").read_text().strip() == str(rec.resolve())
     assert "config family: multizone" in (out / "log.txt").read_text()
     assert "family: multizone" in (out / "config.yaml").read_text()

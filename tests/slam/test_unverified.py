@@ -135,3 +135,14 @@ def test_after_a_three_second_outage_the_nodes_are_unverified(outage_runs):
     # Every node of the first 2 s after the outage is flagged one way or the other.
     after = [n for n in cut.output.nodes if gap_node[0] <= t[n.index] <= gap_node[0] + 2.0]
     assert len(after) >= 5 and all(n.flags for n in after)
+
+
+def test_a_single_map_conflict_starts_a_stretch_however_short():
+    # One node whose hits an older submap saw as free: the pose is off already, no duration needed.
+    graph = _graph({15: "map_conflict"})
+    assert _unverified(graph) == list(range(16, N))
+    graph = _graph({15: "map_conflict"})
+    _close(graph, 30, 0)
+    assert _unverified(graph) == list(range(16, 30))
+    graph = _graph({15: "low_score"})   # the same single node with a low score stays alone
+    assert _unverified(graph) == []

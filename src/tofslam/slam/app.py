@@ -394,7 +394,7 @@ def _quality_csv(out: SlamOutput) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(["t", "x", "y", "yaw", "score", "degeneracy_ratio", "degenerate", "low_quality", "flags",
-                "correlative", "n_hits", "n_free", *STATE_COLUMNS])
+                "correlative", "n_hits", "n_free", "map_conflict", *STATE_COLUMNS])
     blank = [""] * len(STATE_COLUMNS)
     for n, p in zip(out.nodes, out.poses_xy_yaw):
         nav = blank if n.navigator is None else [f"{v:.6g}" for v in n.navigator]
@@ -403,7 +403,7 @@ def _quality_csv(out: SlamOutput) -> str:
             "" if np.isnan(n.score) else f"{n.score:.4f}",
             "" if np.isnan(n.degeneracy_ratio) else f"{n.degeneracy_ratio:.4f}",
             int(n.degenerate), int(n.low_quality), "|".join(n.flags), int(n.used_correlative),
-            len(n.scan.hits_xy), len(n.scan.free_ends_xy), *nav,
+            len(n.scan.hits_xy), len(n.scan.free_ends_xy), "" if np.isnan(n.map_conflict) else f"{n.map_conflict:.3f}", *nav,
         ])
     return buf.getvalue()
 
@@ -501,9 +501,10 @@ def run_slam(
         f"from {out.n_searches} searches, {out.n_optimizations} optimizations"
     )
     unverified = float(np.mean([n.flags == ["unverified"] for n in nodes]))
+    conflicts = int(sum("map_conflict" in n.flags for n in nodes))
     report.lines.append(f"nodes low quality: {low * 100:.1f} % ({unverified * 100:.1f} % only 'unverified': after a "
-                        f"low-quality stretch, not yet tied back to the earlier map), degenerate (corridor-like): "
-                        f"{deg * 100:.1f} %")
+                        f"low-quality stretch or a map conflict, not yet tied back to the earlier map), degenerate "
+                        f"(corridor-like): {deg * 100:.1f} %; {conflicts} nodes in conflict with an older submap")
     report.lines.extend(_low_quality_stretches(out, t0))
     rtf = span / proc_s if proc_s > 0 else float("inf")
     report.lines.append(f"processed {span:.1f} s of data in {proc_s:.2f} s ({rtf:.1f}x real time; reading {read_s:.2f} s)")

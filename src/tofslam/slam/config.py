@@ -350,6 +350,20 @@ class LoopClosureConfig(StrictModel):
         description="a loop closure verifies a stretch only if the optimized graph agrees with it this closely (one the "
                     "robust kernel overruled does not)",
     )
+    conflict_share: float = Field(
+        0.5, ge=0.0, le=1.0,
+        description="flag 'map_conflict' a node when a share this much larger of its hits falls deep in space older "
+                    "submaps saw as free than in its own submaps (0 = off), and leave the nodes after it 'unverified' "
+                    "until a loop closure re-anchors them. Its own submap was built from the same, possibly drifted, "
+                    "poses and agrees with it; a map made earlier of the same place does not. The difference cancels "
+                    "the readings no map explains (mixed-zone averages). Measured (benchmarks/flags_vs_truth.py, seed "
+                    "0): nodes more than 0.5 m off that carry a flag 42 -> 100 % on thesis-2d, 25 -> 54 % on "
+                    "thesis-2d-physical, 16 -> 68 % on office-c; nodes within 0.3 m flagged 1.7 -> 6.1, 1.5 -> 3.7, "
+                    "0.3 -> 27 %",
+    )
+    conflict_min_age_s: float = Field(
+        10.0, gt=0.0, description="older submaps: finished at least this long before the node (map_conflict)",
+    )
 
 
 class PoseGraphConfig(StrictModel):

@@ -162,11 +162,14 @@ class Node:
         degeneracy_ratio: min/max translation information eigenvalue (NaN when not matched).
         degenerate_dir: (2,) least-constrained direction, local frame.
         flags: reasons for low quality ('low_score', 'few_hits', 'imu_gap', 'data_gap', ...;
-            'unverified' is added at the end of the run, see PoseGraph.mark_unverified).
+            'map_conflict' and 'unverified' are added at the end of the run, see
+            PoseGraph.mark_map_conflicts and PoseGraph.mark_unverified).
         submaps: indices of the submaps the node constrains (matched against / inserted into).
         matched_submap: the submap it was matched against (-1 for the first scans).
         navigator: the inertial navigator's posterior at the node (``ins.STATE_COLUMNS``), or
             None without one (the complementary estimator).
+        map_conflict: share of its hits older submaps saw as free beyond its own submaps' share
+            (``PoseGraph.map_conflicts``, set at the end of the run; NaN when not judged).
     """
 
     index: int
@@ -183,6 +186,7 @@ class Node:
     inserted: bool
     used_correlative: bool
     navigator: np.ndarray | None = None
+    map_conflict: float = float("nan")
 
     @property
     def low_quality(self) -> bool:

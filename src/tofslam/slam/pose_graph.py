@@ -12,8 +12,11 @@ Variables are the 2D poses of trajectory nodes and of submaps (``gtsam.Pose2``).
 * a prior on the first submap to fix the gauge.
 
 Optimized with gtsam's Levenberg-Marquardt on the whole graph (a few hundred nodes). At the end,
-:meth:`PoseGraph.mark_unverified` flags the nodes that follow a long low-quality stretch until a
-closure ties them back to the map from before it.
+:meth:`PoseGraph.mark_map_conflicts` flags the nodes whose hits fall in space older submaps saw
+as free (a drifted pose agrees with the local map built from it, not with an earlier map of the
+same place), and :meth:`PoseGraph.mark_unverified` flags the nodes that follow such a node, or a
+long low-quality stretch, until a closure ties them back to the map from before it. Both are
+hand-written: gtsam's marginals would give an uncertainty, not a contradiction with the map.
 """
 
 from __future__ import annotations
@@ -28,6 +31,13 @@ from tofslam.slam.branch_and_bound import PrecomputedGrids, branch_and_bound_mat
 from tofslam.slam.config import SlamConfig
 from tofslam.slam.local_builder import UNCERTAIN_FLAGS, Node, Submap, compose, inverse, rot2, wrap_angle
 from tofslam.slam.matching import match_least_squares
+
+
+CONFLICT_MARGIN_CELLS = 1
+"""A hit is in free space only if the cells this far around it are free too (a wall a cell off is no conflict)."""
+
+CONFLICT_MIN_HITS = 5
+"""A node's map conflict is judged only when older submaps observed at least this many of its hits."""
 
 
 def _X(i: int) -> int:
@@ -185,7 +195,8 @@ class PoseGraph:
         optimized graph agrees with) to a submap begun before the stretch, or at the first submap
         (after it) that a node from before the stretch closed against. Only
         the flags that make the local builder distrust its prediction start a stretch
-        (``UNCERTAIN_FLAGS``), not 'unmapped' (new ground) or 'inconsistent' alone.
+        (``UNCERTAIN_FLAGS``), not 'unmapped' (new ground) or 'inconsistent' alone; a
+        'map_conflict' (:meth:`mark_map_conflicts`, run before) starts one however short.
         Runs on the final graph, so it knows every closure. Returns the number of nodes flagged.
         """
         lc = self.cfg.loop_closure
@@ -193,6 +204,8 @@ class PoseGraph:
         if lc.unverified_after_s <= 0 or not nodes:
             return 0
         weak = np.array([any(f in UNCERTAIN_FLAGS for f in n.flags) for n in nodes])
+        conflict = np.array(["map_conflict" in n.flags for n in nodes])
+        weak |= conflict
         stamps = np.array([n.stamp_ns for n in nodes], np.int64)
         first_node = {k: min(sm.node_ids) for k, sm in enumerate(self._submaps) if sm.node_ids}
         ok = self.closure_residuals() <= lc.verified_max_residual_m
@@ -212,8 +225,9 @@ class PoseGraph:
                     b = j
                 j += 1
             i = b + 1
-            # From the last trusted node before the stretch: a data gap is dead reckoning too.
-            if (stamps[b] - stamps[max(a - 1, 0)]) * 1e-9 < lc.unverified_after_s:
+            # From the last trusted node before the stretch: a data gap is dead reckoning too. A
+            # map conflict needs no time: the pose is already off.
+            if (stamps[b] - stamps[max(a - 1, 0)]) * 1e-9 < lc.unverified_after_s and not conflict[a:b + 1].any():
                 continue
             after = [node for node, first in bridges if node > b and first < a]
             after += [first for node, first in bridges if node < a and first > b]
@@ -223,6 +237,96 @@ class PoseGraph:
                 if not nodes[k].flags:
                     nodes[k].flags.append("unverified")
                     n_flagged += 1
+        return n_flagged
+
+    def map_conflicts(self) -> tuple[np.ndarray, np.ndarray]:
+        """Per node: how much more of its hits older submaps saw as free space than its own submaps did.
+
+        A hit counts as in free space when its cell and the 8 around it are known and at least two
+        misses more free than unknown (a wall one cell off is no conflict). Older submaps are the
+        finished ones the node is not in, finished ``conflict_min_age_s`` before it. Runs on the
+        current global poses, one vectorized pass per submap over all nodes' hits.
+
+        Returns:
+            (excess share (N,): older submaps' free share minus the own submaps'), (hits the older
+            submaps observed (N,)).
+        """
+        lc = self.cfg.loop_closure
+        nodes = self._nodes
+        n = len(nodes)
+        lens = np.array([len(nd.scan.hits_xy) for nd in nodes], np.int64)
+        if n == 0 or lens.sum() == 0:
+            return np.zeros(n), np.zeros(n, np.int64)
+        owner = np.repeat(np.arange(n), lens)
+        pts = np.concatenate([nd.scan.hits_xy for nd in nodes]).astype(np.float64)
+        pose = np.array([self.node_global[nd.index] for nd in nodes])[owner]
+        c, sn = np.cos(pose[:, 2]), np.sin(pose[:, 2])
+        gxy = np.column_stack([c * pts[:, 0] - sn * pts[:, 1] + pose[:, 0], sn * pts[:, 0] + c * pts[:, 1] + pose[:, 1]])
+        stamps = np.array([nd.stamp_ns for nd in nodes], np.int64)
+        pos_of = {nd.index: i for i, nd in enumerate(nodes)}
+        members: dict[int, list[int]] = {}
+        for i, nd in enumerate(nodes):
+            for k in nd.submaps:
+                members.setdefault(k, []).append(i)
+        g = self.cfg.grid
+        free_prob = 1.0 / (1.0 + math.exp(-2.0 * math.log(g.miss_probability / (1.0 - g.miss_probability))))
+        old_free, old_seen = np.zeros(n), np.zeros(n)
+        own_free, own_seen = np.zeros(n), np.zeros(n)
+        m = CONFLICT_MARGIN_CELLS
+        for k, sm in enumerate(self._submaps):
+            if not sm.node_ids or k not in self.submap_global:
+                continue
+            own = np.zeros(n, bool)
+            own[members.get(k, [])] = True
+            old = np.zeros(n, bool)
+            if sm.finished:
+                last = max(stamps[pos_of[i]] for i in sm.node_ids if i in pos_of)
+                old = ~own & ((stamps - last) * 1e-9 >= lc.conflict_min_age_s)
+            use = (own | old)[owner]
+            if not use.any():
+                continue
+            grid = sm.grid
+            g2l = inverse(self._local_to_global(k))
+            q = gxy[use]
+            cc, ss = math.cos(g2l[2]), math.sin(g2l[2])
+            col = np.floor((cc * q[:, 0] - ss * q[:, 1] + g2l[0] - grid.origin_xy[0]) / grid.resolution_m).astype(np.int64)
+            row = np.floor((ss * q[:, 0] + cc * q[:, 1] + g2l[1] - grid.origin_xy[1]) / grid.resolution_m).astype(np.int64)
+            h, w = grid.known.shape
+            inside = (col >= 0) & (col < w) & (row >= 0) & (row < h)
+            if not inside.any():
+                continue
+            who = owner[use][inside]
+            row, col = row[inside], col[inside]
+            kn = grid.known[row, col] > 0
+            # Free with its whole neighbourhood (cells off the grid are not free).
+            fr = kn.copy()
+            for dr in range(-m, m + 1):
+                for dc in range(-m, m + 1):
+                    r2, c2 = row + dr, col + dc
+                    ok = (r2 >= 0) & (r2 < h) & (c2 >= 0) & (c2 < w)
+                    r2, c2 = np.clip(r2, 0, h - 1), np.clip(c2, 0, w - 1)
+                    fr &= ok & (grid.known[r2, c2] > 0) & (grid.prob[r2, c2] < free_prob)
+            n_seen = np.bincount(who, weights=kn, minlength=n)
+            n_free = np.bincount(who, weights=fr, minlength=n)
+            old_seen += np.where(old, n_seen, 0.0)
+            old_free += np.where(old, n_free, 0.0)
+            own_seen += np.where(own, n_seen, 0.0)
+            own_free += np.where(own, n_free, 0.0)
+        share = old_free / np.maximum(old_seen, 1.0) - own_free / np.maximum(own_seen, 1.0)
+        return share, old_seen.astype(np.int64)
+
+    def mark_map_conflicts(self) -> int:
+        """Set each node's ``map_conflict`` (:meth:`map_conflicts`) and flag it 'map_conflict' above
+        ``loop_closure.conflict_share``. Returns the number flagged."""
+        lc = self.cfg.loop_closure
+        share, seen = self.map_conflicts()
+        n_flagged = 0
+        for nd, sh, se in zip(self._nodes, share, seen):
+            judged = se >= CONFLICT_MIN_HITS
+            nd.map_conflict = float(sh) if judged else float("nan")
+            if judged and lc.conflict_share > 0 and sh >= lc.conflict_share:
+                nd.flags.append("map_conflict")
+                n_flagged += 1
         return n_flagged
 
     # -- optimization -------------------------------------------------------------------------
