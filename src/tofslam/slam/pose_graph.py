@@ -257,11 +257,14 @@ class PoseGraph:
         lens = np.array([len(nd.scan.hits_xy) for nd in nodes], np.int64)
         if n == 0 or lens.sum() == 0:
             return np.zeros(n), np.zeros(n, np.int64)
-        owner = np.repeat(np.arange(n), lens)
-        pts = np.concatenate([nd.scan.hits_xy for nd in nodes]).astype(np.float64)
-        pose = np.array([self.node_global[nd.index] for nd in nodes])[owner]
-        c, sn = np.cos(pose[:, 2]), np.sin(pose[:, 2])
-        gxy = np.column_stack([c * pts[:, 0] - sn * pts[:, 1] + pose[:, 0], sn * pts[:, 0] + c * pts[:, 1] + pose[:, 1]])
+        owner = np.repeat(np.arange(n, dtype=np.int32), lens)
+        # Every hit in the map frame, float32 (a dense run has half a million).
+        gxy = np.empty((int(lens.sum()), 2), np.float32)
+        start = 0
+        for nd, ln in zip(nodes, lens):
+            p = self.node_global[nd.index]
+            gxy[start:start + ln] = nd.scan.hits_xy @ rot2(p[2]).T.astype(np.float32) + p[:2].astype(np.float32)
+            start += ln
         stamps = np.array([nd.stamp_ns for nd in nodes], np.int64)
         pos_of = {nd.index: i for i, nd in enumerate(nodes)}
         members: dict[int, list[int]] = {}
@@ -282,16 +285,21 @@ class PoseGraph:
             if sm.finished:
                 last = max(stamps[pos_of[i]] for i in sm.node_ids if i in pos_of)
                 old = ~own & ((stamps - last) * 1e-9 >= lc.conflict_min_age_s)
-            use = (own | old)[owner]
+            grid = sm.grid
+            l2g = self._local_to_global(k)
+            # Only the hits inside the grid's bounding box in the map frame (bounds the temporaries).
+            h, w = grid.known.shape
+            corners = grid.origin_xy + np.array([[0.0, 0.0], [w, 0.0], [0.0, h], [w, h]]) * grid.resolution_m
+            cg = corners @ rot2(l2g[2]).T + l2g[:2]
+            lo, hi = cg.min(axis=0), cg.max(axis=0)
+            use = (own | old)[owner] & np.all((gxy >= lo) & (gxy <= hi), axis=1)
             if not use.any():
                 continue
-            grid = sm.grid
-            g2l = inverse(self._local_to_global(k))
+            g2l = inverse(l2g)
             q = gxy[use]
             cc, ss = math.cos(g2l[2]), math.sin(g2l[2])
             col = np.floor((cc * q[:, 0] - ss * q[:, 1] + g2l[0] - grid.origin_xy[0]) / grid.resolution_m).astype(np.int64)
             row = np.floor((ss * q[:, 0] + cc * q[:, 1] + g2l[1] - grid.origin_xy[1]) / grid.resolution_m).astype(np.int64)
-            h, w = grid.known.shape
             inside = (col >= 0) & (col < w) & (row >= 0) & (row < h)
             if not inside.any():
                 continue
