@@ -38,11 +38,11 @@ imu:
   max_speed_mps: 4.0
   vertical_velocity_sigma_mps: 0.5
   rotor_drag: true
+  rotor_drag_unmatched: true
   rotor_drag_per_s: null
   rotor_drag_sigma_mps2: 0.03
   rotor_drag_window_s: 0.2
   rotor_drag_when: open_direction
-  rotor_drag_min_excitation_m2_s2: 20.0
 scan:
   min_readings: 60
   min_duration_s: 0.15

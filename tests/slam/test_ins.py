@@ -217,6 +217,26 @@ def test_rotor_drag_measures_the_velocity_that_position_fixes_cannot():
         assert nav.velocity[0] == pytest.approx(expect, abs=0.05)
 
 
+def test_a_drag_only_update_finds_the_velocity_of_a_scan_that_could_not_be_matched():
+    from dataclasses import replace
+
+    mu, v = 0.15, 1.2
+    t, gyro, acc = _drag_flight(mu, v, 0.0)
+    for drag, expect in ((mu, v), (None, 0.0)):
+        noise = replace(NOISE, initial_velocity_sigma=2.0, initial_accel_bias_sigma=0.01, rotor_drag_per_s=drag,
+                        rotor_drag_sigma=0.01)
+        nav = InertialNavigator(_ns(t), gyro, acc, noise, max_gap_s=0.1)
+        sd0 = float(np.sqrt(nav.P[3, 3]))
+        for k in range(1, 40):
+            stamp = T0 + k * 250_000_000
+            nav.update_drag(stamp)
+            nav.advance_to(stamp)
+        # No pose measurement at all: with a coefficient the accelerometer gives the cruise speed
+        # and the velocity sigma shrinks; without one nothing happens.
+        assert nav.velocity[0] == pytest.approx(expect, abs=0.05)
+        assert (float(np.sqrt(nav.P[3, 3])) < 0.2 * sd0) == (drag is not None)
+
+
 def test_rotor_drag_along_a_direction_corrects_only_that_direction():
     from dataclasses import replace
 

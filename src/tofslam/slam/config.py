@@ -146,6 +146,14 @@ class ImuConfig(StrictModel):
                     "rotor_drag_per_s, or the vehicle.yaml beside the recording (a simulated flight carries one; "
                     "`tofslam calibrate drag` writes one for a real vehicle); without either it is off",
     )
+    rotor_drag_unmatched: bool = Field(
+        True,
+        description="ins: a scan that could not be matched (too few hits) gets the drag measurement alone. Measured "
+                    "(rows capped at 3 m): thesis-2d-physical seeds 0-2 2381 -> 2192 cm, rows tracked 45 -> 47 of 51 "
+                    "(thesis-b 122 -> 55 and 96 -> 38 cm at seeds 1 and 2); office-c seeds 0-4 5458 -> 5306 cm; "
+                    "thesis-2d (noise-free IMU, which the navigator's default noise overstates) seeds 0-2 220 / 236 / 251 "
+                    "-> 234 / 244 / 254 cm, targets 13 / 10 / 10 -> 13 / 9 / 10, thesis-b 43 -> 57 cm and lost at seed 0",
+    )
     rotor_drag_per_s: float | None = Field(
         None, gt=0.0,
         description="ins: the vehicle's drag coefficient (1/s: linear drag force / mass / airspeed, from a "
@@ -165,11 +173,6 @@ class ImuConfig(StrictModel):
                     "thesis-2d seed 0, rows capped at 3 m): off 2328 / 3875 / 209 cm; always 2136 / 3074 / 229; "
                     "weak_match 2319 / 2874 / 223; open_direction 2381 / 3250 / 220 with thesis-2d's targets kept "
                     "(13) and office-c runs over 10 m off 10 -> 4 of 18 (mu 0.133 1/s, the simulator's vehicle)",
-    )
-    rotor_drag_min_excitation_m2_s2: float = Field(
-        20.0, gt=0.0,
-        description="ins: an estimated drag coefficient is used once the sum of squared body speeds over the nodes "
-                    "that estimate it reaches this (enough motion to see the drag)",
     )
 
 

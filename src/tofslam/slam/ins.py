@@ -489,6 +489,34 @@ class InertialNavigator:
         self._checkpoint = (self.t, self.k_next, self.x.copy(), self.P.copy())
         return d2
 
+    def update_drag(self, stamp_ns: int) -> None:
+        """Kalman update with the rotor-drag measurement (and zero vertical velocity) alone, for a
+        scan that could not be matched; nothing without a drag coefficient."""
+        mu = self.drag_per_s
+        if mu is None:
+            return
+        self._rewind_to(stamp_ns)
+        rd, Hd = self._drag_rows(mu)
+        H = np.zeros((3, 15))
+        H[0, 5] = 1.0
+        H[1:] = Hd
+        r = np.concatenate([[-self.x[9]], rd])
+        Rf = np.diag([self.noise.vertical_velocity_sigma**2, self.noise.rotor_drag_sigma**2,
+                      self.noise.rotor_drag_sigma**2])
+        S = H @ self.P @ H.T + Rf
+        K = np.linalg.solve(S, H @ self.P).T
+        dx = K @ r
+        self.x[4:7] += dx[0:3]
+        self.x[7:10] += dx[3:6]
+        q = _qmul(_qexp(dx[6:9]), self.x[0:4])
+        self.x[0:4] = q / np.linalg.norm(q)
+        self.x[10:13] += dx[9:12]
+        self.x[13:16] += dx[12:15]
+        IKH = np.eye(15) - K @ H
+        P = IKH @ self.P @ IKH.T + K @ Rf @ K.T
+        self.P = 0.5 * (P + P.T)
+        self._checkpoint = (self.t, self.k_next, self.x.copy(), self.P.copy())
+
     def restart_after_divergence(self, stamp_ns: int, sigma_mps: float) -> None:
         """Restart after a divergence: velocity zero with ``sigma_mps``, tilt and biases uncertain again.
 

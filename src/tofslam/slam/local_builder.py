@@ -528,6 +528,11 @@ class LocalTrajectoryBuilder:
         if self.ins is not None:
             if matched >= 0:
                 pose = self._fuse(t_ref, pose, match_cov, res, degenerate, ddir, flags)
+            elif cfg.imu.rotor_drag_unmatched and self._last_ns is not None and self.ins.drag_per_s is not None:
+                # No match (too few hits, a room wider than the reach): the drag alone checks the
+                # velocity the navigator dead-reckons on.
+                self.ins.update_drag(t_ref)
+                pose = np.array([self.ins.x[4], self.ins.x[5], wrap_angle(self.ins.yaw)])
         # Motion filter: propagate with the IMU, then take the matched position as a measurement
         # whose covariance follows the scan's information (loose along a degenerate direction).
         elif self._last_ns is not None:
