@@ -359,8 +359,8 @@ class LoopClosureConfig(StrictModel):
                     "submaps saw as free than in its own submaps (0 = off), and leave the nodes after it 'unverified' "
                     "until a loop closure re-anchors them. Its own submap was built from the same, possibly drifted, "
                     "poses and agrees with it; a map made earlier of the same place does not. The difference cancels "
-                    "the readings no map explains (mixed-zone averages). Measured (benchmarks/flags_vs_truth.py, seed "
-                    "0): nodes more than 0.5 m off that carry a flag 42 -> 100 % on thesis-2d, 25 -> 54 % on "
+                    "the readings no map explains (mixed-zone averages). Measured when it came (benchmarks/"
+                    "flags_vs_truth.py, seed 0, before imu.rotor_drag_unmatched): nodes more than 0.5 m off that carry a flag 42 -> 100 % on thesis-2d, 25 -> 54 % on "
                     "thesis-2d-physical, 16 -> 68 % on office-c; nodes within 0.3 m flagged 1.7 -> 6.1, 1.5 -> 3.7, "
                     "0.3 -> 27 %",
     )
