@@ -476,6 +476,11 @@ class InertialNavigator:
         S = H @ self.P @ H.T + Rf
         d2 = float(r[:3] @ np.linalg.solve(S[:3, :3], r[:3]))
         K = np.linalg.solve(S, H @ self.P).T
+        self._correct(K, H, r, Rf)
+        return d2
+
+    def _correct(self, K: np.ndarray, H: np.ndarray, r: np.ndarray, Rf: np.ndarray) -> None:
+        """Apply the error-state correction K r (Joseph-form covariance) and checkpoint the posterior."""
         dx = K @ r
         self.x[4:7] += dx[0:3]
         self.x[7:10] += dx[3:6]
@@ -487,7 +492,6 @@ class InertialNavigator:
         P = IKH @ self.P @ IKH.T + K @ Rf @ K.T
         self.P = 0.5 * (P + P.T)
         self._checkpoint = (self.t, self.k_next, self.x.copy(), self.P.copy())
-        return d2
 
     def update_drag(self, stamp_ns: int) -> None:
         """Kalman update with the rotor-drag measurement (and zero vertical velocity) alone, for a
@@ -505,17 +509,7 @@ class InertialNavigator:
                       self.noise.rotor_drag_sigma**2])
         S = H @ self.P @ H.T + Rf
         K = np.linalg.solve(S, H @ self.P).T
-        dx = K @ r
-        self.x[4:7] += dx[0:3]
-        self.x[7:10] += dx[3:6]
-        q = _qmul(_qexp(dx[6:9]), self.x[0:4])
-        self.x[0:4] = q / np.linalg.norm(q)
-        self.x[10:13] += dx[9:12]
-        self.x[13:16] += dx[12:15]
-        IKH = np.eye(15) - K @ H
-        P = IKH @ self.P @ IKH.T + K @ Rf @ K.T
-        self.P = 0.5 * (P + P.T)
-        self._checkpoint = (self.t, self.k_next, self.x.copy(), self.P.copy())
+        self._correct(K, H, r, Rf)
 
     def restart_after_divergence(self, stamp_ns: int, sigma_mps: float) -> None:
         """Restart after a divergence: velocity zero with ``sigma_mps``, tilt and biases uncertain again.
