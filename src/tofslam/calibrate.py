@@ -83,7 +83,7 @@ def window_means(imu_stamps_ns: np.ndarray, specific_force: np.ndarray, traj, wi
     f = np.asarray(specific_force, np.float64)
     lo = max(int(t[0]), int(traj.stamps_ns[0]))
     hi = min(int(t[-1]), int(traj.stamps_ns[-1]))
-    w_ns = int(round(window_s * 1e9))
+    w_ns = round(window_s * 1e9)
     if hi - lo < w_ns:
         return np.zeros((0, 2)), np.zeros((0, 2))
     starts = np.arange(lo, hi - w_ns + 1, w_ns, dtype=np.int64)

@@ -29,11 +29,16 @@ def drag_command(
     from rich.console import Console
     from rich.table import Table
 
-    from tofslam.calibrate import CalibrationError, calibrate_rotor_drag, check_window, plot_fit, vehicle_yaml_text
+    from tofslam.calibrate import (
+        CalibrationError,
+        calibrate_rotor_drag,
+        check_window,
+        plot_fit,
+        vehicle_yaml_text,
+    )
     from tofslam.config import atomic_write_text
-    from tofslam.io.output import check_output_path
-
     from tofslam.io.bag import open_recording
+    from tofslam.io.output import check_output_path
 
     check_window(window)
     if out is None:
