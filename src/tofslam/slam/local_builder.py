@@ -462,6 +462,10 @@ class LocalTrajectoryBuilder:
         direction = ddir if when == "open_direction" and degenerate and not flags else None
         if self.ins.update_pose(t_ref, pose, R, use_drag, direction) > cfg.matcher.max_innovation_chi2:
             flags.append("inconsistent")
+        return self._navigator_pose()
+
+    def _navigator_pose(self) -> np.ndarray:
+        """The navigator's posterior (x, y, yaw)."""
         x = self.ins.x
         return np.array([x[4], x[5], wrap_angle(self.ins.yaw)])
 
@@ -532,7 +536,7 @@ class LocalTrajectoryBuilder:
                 # No match (too few hits, a room wider than the reach): the drag alone checks the
                 # velocity the navigator dead-reckons on.
                 self.ins.update_drag(t_ref)
-                pose = np.array([self.ins.x[4], self.ins.x[5], wrap_angle(self.ins.yaw)])
+                pose = self._navigator_pose()
         # Motion filter: propagate with the IMU, then take the matched position as a measurement
         # whose covariance follows the scan's information (loose along a degenerate direction).
         elif self._last_ns is not None:

@@ -29,6 +29,7 @@ import numpy as np
 
 from tofslam.slam.branch_and_bound import PrecomputedGrids, branch_and_bound_match
 from tofslam.slam.config import SlamConfig
+from tofslam.slam.grid import logit
 from tofslam.slam.local_builder import UNCERTAIN_FLAGS, Node, Submap, compose, inverse, rot2, wrap_angle
 from tofslam.slam.matching import match_least_squares
 
@@ -266,13 +267,12 @@ class PoseGraph:
             gxy[start:start + ln] = nd.scan.hits_xy @ rot2(p[2]).T.astype(np.float32) + p[:2].astype(np.float32)
             start += ln
         stamps = np.array([nd.stamp_ns for nd in nodes], np.int64)
-        pos_of = {nd.index: i for i, nd in enumerate(nodes)}
         members: dict[int, list[int]] = {}
         for i, nd in enumerate(nodes):
             for k in nd.submaps:
                 members.setdefault(k, []).append(i)
         g = self.cfg.grid
-        free_prob = 1.0 / (1.0 + math.exp(-2.0 * math.log(g.miss_probability / (1.0 - g.miss_probability))))
+        free_prob = 1.0 / (1.0 + math.exp(-2.0 * logit(g.miss_probability)))  # two misses from unknown
         old_free, old_seen = np.zeros(n), np.zeros(n)
         own_free, own_seen = np.zeros(n), np.zeros(n)
         m = CONFLICT_MARGIN_CELLS
@@ -283,7 +283,7 @@ class PoseGraph:
             own[members.get(k, [])] = True
             old = np.zeros(n, bool)
             if sm.finished:
-                last = max(stamps[pos_of[i]] for i in sm.node_ids if i in pos_of)
+                last = stamps[max(sm.node_ids)]  # node indices are their positions
                 old = ~own & ((stamps - last) * 1e-9 >= lc.conflict_min_age_s)
             grid = sm.grid
             l2g = self._local_to_global(k)
