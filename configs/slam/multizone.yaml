@@ -111,6 +111,7 @@ loop_closure:
   verified_max_residual_m: 0.15
   conflict_share: 0.5
   conflict_min_age_s: 10.0
+  open_drift_m: 8.0
 pose_graph:
   intra_translation_sigma_m: 0.05
   intra_rotation_sigma_deg: 1.0

@@ -502,9 +502,11 @@ def run_slam(
     )
     unverified = float(np.mean([n.flags == ["unverified"] for n in nodes]))
     conflicts = int(sum("map_conflict" in n.flags for n in nodes))
+    open_drift = int(sum("open_drift" in n.flags for n in nodes))
     report.lines.append(f"nodes low quality: {low * 100:.1f} % ({unverified * 100:.1f} % only 'unverified': after a "
                         f"low-quality stretch or a map conflict, not yet tied back to the earlier map), degenerate "
-                        f"(corridor-like): {deg * 100:.1f} %; {conflicts} nodes in conflict with an older submap")
+                        f"(corridor-like): {deg * 100:.1f} %; {conflicts} nodes in conflict with an older submap; "
+                        f"{open_drift} nodes far along open directions since the last anchor ('open_drift')")
     report.lines.extend(_low_quality_stretches(out, t0))
     rtf = span / proc_s if proc_s > 0 else float("inf")
     report.lines.append(f"processed {span:.1f} s of data in {proc_s:.2f} s ({rtf:.1f}x real time; reading {read_s:.2f} s)")

@@ -367,6 +367,17 @@ class LoopClosureConfig(StrictModel):
     conflict_min_age_s: float = Field(
         10.0, gt=0.0, description="older submaps: finished at least this long before the node (map_conflict)",
     )
+    open_drift_m: float = Field(
+        8.0, ge=0.0,
+        description="flag 'open_drift' the nodes after this much travel along directions their scans left open "
+                    "(degenerate: a corridor's length), summed since the last anchor: an accepted closure against a "
+                    "submap finished at least conflict_min_age_s before (0 = off). Along such a direction the pose is "
+                    "dead reckoning, and a slow drift there agrees with the local map built from it. Measured "
+                    "(benchmarks/flags_vs_truth.py; off = more than 0.5 m off, on track = within 0.3 m): office-c seeds "
+                    "0/1/2 off nodes flagged 71/63/25 -> 79/82/36 %, on-track 29/6/16 -> 29/25/20 % (the dense row); "
+                    "thesis-2d-physical seeds 0/1/2 54/79/92 % (unchanged) and 2.6/5.1/4.2 -> 2.8/5.2/4.2 %; thesis-2d seed 0 100 % and 6.0 -> 6.1 %. "
+                    "5 m: 83/88/45 % against 32/25/26 %, physical on-track 8.2 %; 12 m: 75/77/28 % against 29/20/16 %",
+    )
 
 
 class PoseGraphConfig(StrictModel):

@@ -14,9 +14,13 @@ Variables are the 2D poses of trajectory nodes and of submaps (``gtsam.Pose2``).
 Optimized with gtsam's Levenberg-Marquardt on the whole graph (a few hundred nodes). At the end,
 :meth:`PoseGraph.mark_map_conflicts` flags the nodes whose hits fall in space older submaps saw
 as free (a drifted pose agrees with the local map built from it, not with an earlier map of the
-same place), and :meth:`PoseGraph.mark_unverified` flags the nodes that follow such a node, or a
-long low-quality stretch, until a closure ties them back to the map from before it. Both are
-hand-written: gtsam's marginals would give an uncertainty, not a contradiction with the map.
+same place), :meth:`PoseGraph.mark_open_drift` the nodes that travelled far along directions
+their scans left open since the last closure against an old submap, and
+:meth:`PoseGraph.mark_unverified` the nodes that follow a conflict, or a long low-quality
+stretch, until a closure ties them back to the map from before it. All three are hand-written:
+gtsam's marginals would give an uncertainty, not a contradiction with the map, and the graph's
+intra-submap constraints count one local estimate once per node as if independent, so its
+marginals would understate a corridor's drift (not measured here).
 """
 
 from __future__ import annotations
@@ -178,6 +182,17 @@ class PoseGraph:
         rel[2] = wrap_angle(rel[2])
         self.closures.append(LoopClosure(node.index, k, rel, float(found.score)))
 
+    def _finished_ns(self, k: int) -> int:
+        """Stamp of submap ``k``'s last node (node indices are their positions in the list)."""
+        return int(self._nodes[max(self._submaps[k].node_ids)].stamp_ns)
+
+    def _age_s(self, node: int, k: int) -> float | None:
+        """Seconds from submap ``k``'s last node to node ``node`` (None while ``k`` is not finished)."""
+        sm = self._submaps[k]
+        if not sm.finished or not sm.node_ids:
+            return None
+        return (self._nodes[node].stamp_ns - self._finished_ns(k)) * 1e-9
+
     def closure_residuals(self) -> np.ndarray:
         """(C,) distance between each closure's node pose and the optimized one, metres."""
         out = np.zeros(len(self.closures))
@@ -283,7 +298,7 @@ class PoseGraph:
             own[members.get(k, [])] = True
             old = np.zeros(n, bool)
             if sm.finished:
-                last = stamps[max(sm.node_ids)]  # node indices are their positions
+                last = self._finished_ns(k)
                 old = ~own & ((stamps - last) * 1e-9 >= lc.conflict_min_age_s)
             grid = sm.grid
             l2g = self._local_to_global(k)
@@ -334,6 +349,29 @@ class PoseGraph:
             nd.map_conflict = float(sh) if judged else float("nan")
             if judged and lc.conflict_share > 0 and sh >= lc.conflict_share:
                 nd.flags.append("map_conflict")
+                n_flagged += 1
+        return n_flagged
+
+    def mark_open_drift(self) -> int:
+        """Flag 'open_drift' the nodes after more than ``loop_closure.open_drift_m`` of travel along
+        degenerate directions since the last anchor (an accepted closure against a submap finished
+        at least ``conflict_min_age_s`` before). Returns the number flagged."""
+        lc = self.cfg.loop_closure
+        nodes = self._nodes
+        if lc.open_drift_m <= 0 or not nodes:
+            return 0
+        ok = self.closure_residuals() <= lc.verified_max_residual_m
+        anchors = {c.node for c, good in zip(self.closures, ok)
+                   if good and (self._age_s(c.node, c.submap) or 0.0) >= lc.conflict_min_age_s}
+        travel = 0.0
+        n_flagged = 0
+        for prev, nd in zip([None] + nodes[:-1], nodes):
+            if nd.index in anchors:
+                travel = 0.0
+            elif prev is not None and nd.degenerate:
+                travel += abs(float((nd.pose_local[:2] - prev.pose_local[:2]) @ nd.degenerate_dir))
+            if travel > lc.open_drift_m:
+                nd.flags.append("open_drift")
                 n_flagged += 1
         return n_flagged
 
