@@ -1,0 +1,93 @@
+"""How far is each valid zone reading from the surface along its zone axis? Checked against the world.
+
+Usage:
+    python benchmarks/reading_accuracy.py RECORDING [RECORDING ...] [--world FILE] [--bands 0,1,2,3,4,6]
+
+RECORDING is a sparse recording folder (an emulation's output, or a study's sparse/ROW) with ground
+truth. Every valid reading (status 0) is put where the SLAM puts it: on its zone axis at the reported
+range, seen from the sensor's mount at the drone's true pose at the reading's time. The same ray is
+cast into the world mesh (``--world``, by default the ``world.ply`` the emulation wrote beside the
+recording), and the table gives, per band of the true (cast) range, the reported minus the true
+range: median, 10th and 90th percentile, and the share more than 10 cm off. This shows what the
+reading model does to the geometry the SLAM sees: the thesis model's cone averages (mixed walls and
+corners, means moved to the max distance) against the physical model's signal-weighted blend, its
+noise and its compression beyond the mode's reach.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from pathlib import Path
+
+import numpy as np
+
+
+def reading_errors(recording: Path, world_path: Path | None) -> tuple[np.ndarray, np.ndarray]:
+    """(reported range, cast range) of every valid reading with ground truth, metres (cast NaN: no surface)."""
+    from tofslam.io.bag import open_recording
+    from tofslam.slam.readings import estimate_reach, tof_rays
+    from tofslam.world.world import load_world
+
+    rec = open_recording(recording)
+    gt = rec.ground_truth()
+    if gt is None:
+        raise ValueError(f"{recording}: no /ground_truth in the recording")
+    world_path = world_path or (recording / "world.ply" if recording.is_dir() else recording.parent / "world.ply")
+    if not Path(world_path).exists():
+        raise ValueError(f"{world_path}: no world mesh (give --world)")
+    world = load_world(world_path)
+    tof = rec.tof_points()
+    reach = estimate_reach(tof.ranges_m, tof.status == 0, None, None)
+    rays, _ = tof_rays(tof, rec.tf_static(), reach, 0.0, None)
+    rays = rays.take(np.flatnonzero(rays.is_hit & gt.covers(rays.stamps_ns)))
+    if len(rays) == 0:
+        raise ValueError(f"{recording}: no valid reading within the ground truth's time span")
+    stamps, inv = np.unique(rays.stamps_ns, return_inverse=True)
+    T = gt.interpolate(stamps).matrices()[inv]
+    origin = np.einsum("nij,nj->ni", T[:, :3, :3], rays.origins_base) + T[:, :3, 3]
+    end = np.einsum("nij,nj->ni", T[:, :3, :3], rays.ends_base) + T[:, :3, 3]
+    d = end - origin
+    reported = np.linalg.norm(d, axis=1)
+    cast = world.raycaster().cast(origin, d / reported[:, None], 20.0)
+    return reported, cast
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("recordings", nargs="+", type=Path)
+    ap.add_argument("--world", type=Path, default=None, help="world mesh or description (default: RECORDING/world.ply)")
+    ap.add_argument("--bands", default="0,1,2,3,4,6", help="edges of the true-range bands, metres")
+    args = ap.parse_args(argv)
+    try:
+        edges = [float(x) for x in args.bands.split(",")]
+    except ValueError:
+        print(f"error: --bands {args.bands!r}: expected comma-separated metres, e.g. 0,1,2,3", file=sys.stderr)
+        return 2
+    if len(edges) < 2 or any(b <= a for a, b in zip(edges, edges[1:])):
+        print(f"error: --bands {args.bands!r}: expected at least two increasing edges", file=sys.stderr)
+        return 2
+    from tofslam.errors import TofslamError
+
+    print(f"{'recording / true range':34s} {'readings':>8s} {'median':>8s} {'p10':>8s} {'p90':>8s} {'>10 cm':>7s}  (reported - true, cm)")
+    for rec in args.recordings:
+        try:
+            reported, cast = reading_errors(rec, args.world)
+        except (ValueError, TofslamError) as exc:
+            print(f"error: {exc}", file=sys.stderr)
+            return 2
+        ok = np.isfinite(cast)
+        print(f"{rec.name:34s} {len(cast):8d} valid readings, {100.0 * (1 - ok.mean()):.1f} % with no surface on the axis")
+        for lo, hi in zip(edges, edges[1:]):
+            m = ok & (cast >= lo) & (cast < hi)
+            if not m.any():
+                continue
+            err = (reported[m] - cast[m]) * 100.0
+            p10, med, p90 = np.percentile(err, [10, 50, 90])
+            print(f"  {lo:g}-{hi:g} m{'':{28 - len(f'{lo:g}-{hi:g} m')}s} {int(m.sum()):8d} {med:8.1f} {p10:8.1f} {p90:8.1f} "
+                  f"{100.0 * np.mean(np.abs(err) > 10.0):6.1f} %")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
