@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from itertools import pairwise
 from pathlib import Path
 
 import numpy as np
@@ -64,7 +65,7 @@ def main(argv: list[str] | None = None) -> int:
     except ValueError:
         print(f"error: --bands {args.bands!r}: expected comma-separated metres, e.g. 0,1,2,3", file=sys.stderr)
         return 2
-    if len(edges) < 2 or any(b <= a for a, b in zip(edges, edges[1:])):
+    if len(edges) < 2 or any(b <= a for a, b in pairwise(edges)):
         print(f"error: --bands {args.bands!r}: expected at least two increasing edges", file=sys.stderr)
         return 2
     from tofslam.errors import TofslamError
@@ -78,7 +79,7 @@ def main(argv: list[str] | None = None) -> int:
             return 2
         ok = np.isfinite(cast)
         print(f"{rec.name:34s} {len(cast):8d} valid readings, {100.0 * (1 - ok.mean()):.1f} % with no surface on the axis")
-        for lo, hi in zip(edges, edges[1:]):
+        for lo, hi in pairwise(edges):
             m = ok & (cast >= lo) & (cast < hi)
             if not m.any():
                 continue
