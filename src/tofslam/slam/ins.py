@@ -372,13 +372,15 @@ class InertialNavigator:
         """
         stamps_ns = np.asarray(stamps_ns, np.int64)
         self.advance_to(max(int(stamps_ns.max()) if len(stamps_ns) else ref_ns, int(ref_ns)))
-        R, p = self._states_at(np.append(stamps_ns, ref_ns))
+        # The rays of one dense sweep share its stamp: the states are found once per stamp.
+        uniq, inv = np.unique(stamps_ns, return_inverse=True)
+        R, p = self._states_at(np.append(uniq, ref_ns))
         yaw = _yaw_of(R)
         dyaw = yaw[:-1] - yaw[-1]
         c, s = math.cos(yaw[-1]), math.sin(yaw[-1])
         d = p[:-1, :2] - p[-1, :2]
         shift = np.column_stack([c * d[:, 0] + s * d[:, 1], -s * d[:, 0] + c * d[:, 1]])
-        return remove_heading(R[:-1], yaw[:-1]), dyaw, shift
+        return remove_heading(R[:-1], yaw[:-1])[inv], dyaw[inv], shift[inv]
 
     def gap_overlaps(self, t0_ns: int, t1_ns: int) -> bool:
         return any(a < t1_ns and b > t0_ns for a, b in self.gaps)
