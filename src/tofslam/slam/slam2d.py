@@ -114,8 +114,8 @@ class Slam2D:
             raise SlamError("no scan could be formed from the readings (all filtered out?)")
         self.graph.optimize()
         self.graph.mark_map_conflicts()
-        self.graph.mark_open_drift()
         self.graph.mark_unverified()
+        self.graph.mark_open_drift()
         poses = np.array([self.graph.node_global[n.index] for n in nodes])
         stamps = np.array([n.stamp_ns for n in nodes], np.int64)
         # Nodes share a stamp only if two scans ended on the same reading time; keep the last.
