@@ -376,7 +376,9 @@ class LoopClosureConfig(StrictModel):
                     "(benchmarks/flags_vs_truth.py; off = more than 0.5 m off, on track = within 0.3 m): office-c seeds "
                     "0/1/2 off nodes flagged 71/63/25 -> 79/82/36 %, on-track 29/6/16 -> 29/25/20 % (the dense row); "
                     "thesis-2d-physical seeds 0/1/2 54/79/92 % (unchanged) and 2.6/5.1/4.2 -> 2.8/5.2/4.2 %; thesis-2d seed 0 100 % and 6.0 -> 6.1 %. "
-                    "5 m: 83/88/45 % against 32/25/26 %, physical on-track 8.2 %; 12 m: 75/77/28 % against 29/20/16 %",
+                    "5 m: 83/88/45 % against 32/25/26 %, physical on-track 8.2 %; 12 m: 75/77/28 % against 29/20/16 %. "
+                    "Held out (not used to choose 8 m): office-c seeds 3/4 46/57 -> 67/82 %, on-track 2/13 -> 16/18 %; "
+                    "thesis-2d seeds 1/2 unchanged (74/47 %, 5.2/5.6 -> 5.2/5.7 %)",
     )
 
 
