@@ -34,7 +34,10 @@ def reading_errors(recording: Path, world_path: Path | None) -> tuple[np.ndarray
     gt = rec.ground_truth()
     if gt is None:
         raise ValueError(f"{recording}: no /ground_truth in the recording")
-    world_path = world_path or (recording / "world.ply" if recording.is_dir() else recording.parent / "world.ply")
+    if world_path is None:
+        if rec.folder is None:
+            raise ValueError(f"{recording}: a bare bag, so there is no world.ply beside it (give --world)")
+        world_path = rec.folder / "world.ply"
     if not Path(world_path).exists():
         raise ValueError(f"{world_path}: no world mesh (give --world)")
     world = load_world(world_path)
