@@ -449,12 +449,13 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         # translation_weight 1.5; 88 cm at 0.75): a dozen readings per cycle need the firmer pull
         # and the filter's fused position.
         # The matched position's covariance is the fit's own (sigma^2 H^-1, no floor to speak of).
-        # Measured (cumulated RMS, seeds 0/1/2, floor 0.03 -> 0.002 m): thesis-a 13 x 1x1
-        # 36.0/51.3/44.6 -> 23.4/27.8/32.4 cm, 13 x 2x2 12.8/13.7/13.8 -> 9.1/8.6/10.0 cm; with the
-        # physical model 2x2 62.3/33.9/24.0 -> 27.1/36.1/25.3 cm (1x1 lost either way); office-c,
-        # held out, 2x2 334/677/427 -> 112/83/44 cm, 1x1 91/219/30 -> 70/574/77 cm. 1.5 and 1 cm
-        # measured in between. The multizone family keeps 3 cm: at 1 cm its 14 thesis-2d rows
-        # summed 180/173/165 -> 146/169/150 cm but the physical ones 438/409/357 -> 416/411/380.
+        # Measured (tofslam study, seeds 0/1/2, cumulated RMS, floor 0.03 -> 0.002 m): thesis-2d
+        # 13 x 1x1 36.0/45.5/57.6 -> 23.4/26.8/32.5 cm, 13 x 2x2 12.8/23.0/20.8 -> 9.1/9.3/11.2 cm;
+        # thesis-2d-physical 2x2 62.3/33.2/23.1 -> 30.8/34.2/28.2 cm (1x1 lost either way); office-c
+        # (held out, 13 x 2x2 and 1x1 30 Hz 4 m rows added) 2x2 334/677/427 -> 112/83/44 cm, 1x1
+        # 91/219/30 -> 70/574/77 cm. 1.5 and 1 cm measured in between. The multizone family keeps
+        # 3 cm: at 1 cm its 14 thesis-2d rows summed 180/173/165 -> 146/169/150 cm, but the physical
+        # ones 438/409/357 -> 416/411/380 cm.
         "matcher": {"translation_weight": 2.0, "keep_matched_position": False, "position_sigma_m": 0.002},
     },
 }
