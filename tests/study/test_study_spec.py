@@ -192,3 +192,19 @@ def test_recording_cache_matches_only_the_same_config(tmp_path):
     assert recording_matches(folder, cfg, code="abc") and not recording_matches(folder, cfg, code="abd")
     assert not recording_matches(folder, spec.sim_config("thesis-a", seed=1, duration_s=5.0))
     assert not recording_matches(folder, spec.sim_config("thesis-a", seed=0, duration_s=None))
+
+
+def test_still_air_study_is_thesis_2d_thesis_b_row_without_wind():
+    bench = Path(__file__).resolve().parents[2] / "benchmarks"
+    still, _ = load_study(bench / "studies" / "thesis-b-still-air.yaml")
+    base, _ = load_study("thesis-2d")
+    (row,) = still.rows
+    ref = base.select([row.name])[0]
+    assert (row.world, row.layout, row.mode, row.cycle_ms, row.max_range_m) == (
+        ref.world, ref.layout, ref.mode, ref.cycle_ms, ref.max_range_m)
+    assert still.emulate_config(row).model_dump() == base.emulate_config(ref).model_dump()
+    calm, windy = still.sim_config(row.world), base.sim_config(ref.world)
+    assert calm.disturbances.wind_std_mps == 0.0 and windy.disturbances.wind_std_mps > 0.0
+    assert calm.model_dump(exclude={"disturbances"}) == windy.model_dump(exclude={"disturbances"})
+    assert calm.disturbances.model_dump(exclude={"wind_std_mps"}) == windy.disturbances.model_dump(exclude={"wind_std_mps"})
+    assert [t.max_error_m for t in still.rules_for(row.name)] == [0.5]
