@@ -454,7 +454,7 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         # thesis-2d-physical 2x2 62.3/33.2/23.1 -> 30.8/34.2/28.2 cm (1x1 lost either way); office-c
         # (held out, 13 x 2x2 and 1x1 30 Hz 4 m rows added) 2x2 334/677/427 -> 112/83/44 cm, 1x1
         # 91/219/30 -> 70/574/77 cm. Other floors (tofslam slam on the studies' recordings, summed
-        # over seeds 0-2; 0.002 m: 1x1 84, 2x2 28, physical 2x2 89 cm): 0.01 m 77, 38, 91 cm;
+        # over seeds 0-2; 0.002 m: 1x1 84, 2x2 28, physical 2x2 95 cm): 0.01 m 77, 38, 91 cm;
         # 0.015 m 97, 42, 109 cm. The multizone family keeps 3 cm: at 1 cm its 14 thesis-2d rows
         # summed 180/173/165 -> 146/169/150 cm, but the physical ones 438/409/357 -> 416/411/380 cm.
         "matcher": {"translation_weight": 2.0, "keep_matched_position": False, "position_sigma_m": 0.002},
