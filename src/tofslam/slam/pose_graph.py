@@ -201,6 +201,12 @@ class PoseGraph:
             out[i] = math.hypot(*(matched[:2] - self.node_global[c.node][:2]))
         return out
 
+    def accepted_closures(self) -> list[LoopClosure]:
+        """The closures the optimized graph agrees with (within ``loop_closure.verified_max_residual_m``;
+        the robust kernel overruled the others)."""
+        ok = self.closure_residuals() <= self.cfg.loop_closure.verified_max_residual_m
+        return [c for c, good in zip(self.closures, ok) if good]
+
     def mark_unverified(self) -> int:
         """Flag 'unverified' the nodes after long low-quality stretches until a closure re-anchors them.
 
@@ -224,10 +230,8 @@ class PoseGraph:
         weak |= conflict
         stamps = np.array([n.stamp_ns for n in nodes], np.int64)
         first_node = {k: min(sm.node_ids) for k, sm in enumerate(self._submaps) if sm.node_ids}
-        ok = self.closure_residuals() <= lc.verified_max_residual_m
         # (closing node, first node of the submap it closed against) of every accepted closure.
-        bridges = [(c.node, first_node[c.submap]) for c, good in zip(self.closures, ok)
-                   if good and c.submap in first_node]
+        bridges = [(c.node, first_node[c.submap]) for c in self.accepted_closures() if c.submap in first_node]
         n_flagged = 0
         i, n = 0, len(nodes)
         while i < n:
@@ -360,9 +364,8 @@ class PoseGraph:
         nodes = self._nodes
         if lc.open_drift_m <= 0 or not nodes:
             return 0
-        ok = self.closure_residuals() <= lc.verified_max_residual_m
-        anchors = {c.node for c, good in zip(self.closures, ok)
-                   if good and (self._age_s(c.node, c.submap) or 0.0) >= lc.conflict_min_age_s}
+        anchors = {c.node for c in self.accepted_closures()
+                   if (self._age_s(c.node, c.submap) or 0.0) >= lc.conflict_min_age_s}
         travel = 0.0
         n_flagged = 0
         for prev, nd in zip([None] + nodes[:-1], nodes):
