@@ -49,6 +49,26 @@ def test_each_node_carries_the_navigator_state(flight):
     assert np.all(np.abs(nav[:, [col["roll_deg"], col["pitch_deg"]]]) < 2.0)
 
 
+def test_each_matched_node_records_what_was_fused(flight):
+    # matches.csv: the match's covariance as fused (the fit's, floored at position_sigma_m) and
+    # the navigator's prediction before the update, both in the local frame.
+    result = run_slam(flight)
+    floor = result.config.matcher.position_sigma_m
+    matched = [n for n in result.output.nodes if n.match is not None]
+    assert len(matched) >= len(result.output.nodes) - 3  # all but the first scans
+    for n in matched:
+        m = n.match
+        ev = np.linalg.eigvalsh(m.covariance[:2, :2])
+        assert np.allclose(m.covariance, m.covariance.T) and ev.min() >= floor**2 * (1 - 1e-9)
+        assert m.covariance[2, 2] >= np.radians(result.config.matcher.yaw_sigma_deg) ** 2 * (1 - 1e-9)
+        assert np.all(np.linalg.eigvalsh(m.prediction_covariance) > 0)
+        assert m.n_points >= result.config.scan.min_hits
+    # The navigator's posterior lies between its prediction and the match.
+    d_pred = np.array([np.hypot(*(n.pose_local[:2] - n.match.prediction[:2])) for n in matched])
+    d_match = np.array([np.hypot(*(n.match.pose[:2] - n.match.prediction[:2])) for n in matched])
+    assert np.all(d_pred <= d_match + 1e-9) and d_match.max() > 0.0
+
+
 def test_a_broken_matcher_exceeds_the_bound(flight, monkeypatch, rms_error_m):
     # A matcher that returns its prior: dead reckoning on biases that are never corrected.
     def broken(grid, origin, res, unknown, pts, initial, prior, *args):
@@ -73,6 +93,11 @@ def test_cli_writes_a_complete_run_folder(flight, tmp_path):
                             "sd_vy_mps,sd_tilt_x_deg,sd_tilt_y_deg,sd_gyro_bias_x_rad_s,sd_gyro_bias_y_rad_s,"
                             "sd_gyro_bias_z_rad_s,sd_accel_bias_x_mps2,sd_accel_bias_y_mps2,sd_accel_bias_z_mps2")
     assert all(len(r.split(",")) == 33 for r in rows)
+    from tofslam.slam.app import MATCH_COLUMNS
+
+    matches = (out / "matches.csv").read_text().strip().splitlines()
+    assert matches[0] == ",".join(MATCH_COLUMNS) and len(rows) - 4 <= len(matches) - 1 <= len(rows) - 1
+    assert all(len(r.split(",")) == len(MATCH_COLUMNS) for r in matches)
     assert (out / "recording.txt").read_text().strip() == str(rec.resolve())
     assert "config family: multizone" in (out / "log.txt").read_text()
     assert "family: multizone" in (out / "config.yaml").read_text()

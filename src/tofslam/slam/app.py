@@ -3,7 +3,7 @@
 Reads the IMU and either the sparse ``/tof/points`` readings or the dense LIDAR clouds, picks
 the sensor-mode family's defaults, runs :class:`tofslam.slam.slam2d.Slam2D` and writes the run
 folder of ARCHITECTURE.md: trajectory.tum, map.pgm/yaml/png, config.yaml, layout.yaml,
-recording.txt, log.txt, quality.csv, and (when the recording has ground truth) the evaluation.
+recording.txt, log.txt, quality.csv, matches.csv, and (when the recording has ground truth) the evaluation.
 """
 
 from __future__ import annotations
@@ -408,6 +408,32 @@ def _quality_csv(out: SlamOutput) -> str:
     return buf.getvalue()
 
 
+MATCH_COLUMNS = ["t", "node", "local_x", "local_y", "local_yaw", "match_x", "match_y", "match_yaw",
+                 "match_var_x", "match_cov_xy", "match_var_y", "match_var_yaw", "pred_x", "pred_y", "pred_yaw",
+                 "pred_var_x", "pred_cov_xy", "pred_var_y", "pred_var_yaw", "n_points", "degenerate", "flags"]
+
+
+def _matches_csv(out: SlamOutput) -> str:
+    """One row per matched node, local frame: the match as fused and the navigator's prediction."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(MATCH_COLUMNS)
+    for n in out.nodes:
+        m = n.match
+        if m is None:
+            continue
+        C, P = m.covariance, m.prediction_covariance
+        pred = ([""] * 7 if m.prediction is None else
+                [*(f"{v:.6f}" for v in m.prediction), *(f"{v:.6g}" for v in (P[0, 0], P[0, 1], P[1, 1], P[2, 2]))])
+        w.writerow([
+            f"{n.stamp_ns // 1_000_000_000}.{n.stamp_ns % 1_000_000_000:09d}", n.index,
+            *(f"{v:.6f}" for v in n.pose_local), *(f"{v:.6f}" for v in m.pose),
+            *(f"{v:.6g}" for v in (C[0, 0], C[0, 1], C[1, 1], C[2, 2])), *pred,
+            m.n_points, int(n.degenerate), "|".join(n.flags),
+        ])
+    return buf.getvalue()
+
+
 def _low_quality_stretches(out: SlamOutput, t0: int) -> list[str]:
     lines = []
     flags = np.array([n.low_quality for n in out.nodes])
@@ -534,6 +560,7 @@ def _write_run(result: SlamResult, inp: _Inputs, out_dir: Path, force: bool, eva
             shutil.copyfile(saved_layout, tmp / "layout.yaml")
         atomic_write_text(tmp / "recording.txt", inp.source + "\n")
         atomic_write_text(tmp / "quality.csv", _quality_csv(out))
+        atomic_write_text(tmp / "matches.csv", _matches_csv(out))
         gt = inp.ground_truth() if evaluate_ground_truth else None
         log_lines = list(result.report.lines)
         atomic_write_text(tmp / "log.txt", "\n".join(log_lines) + "\n")

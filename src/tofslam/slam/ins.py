@@ -272,6 +272,8 @@ class InertialNavigator:
         self.hist = np.zeros((len(self.t_s), 16))
         self.hist[0] = x
         self._checkpoint = (self.t, self.k_next, self.x.copy(), self.P.copy())
+        # The last pose update's prediction: (x, y, yaw) and its (3, 3) covariance, before the update.
+        self.last_prediction: tuple[np.ndarray, np.ndarray] | None = None
         dt = np.diff(self.t_s)
         gap_idx = np.flatnonzero(dt > self.max_gap_s)
         self.gaps = [(int(self.stamps_ns[i]), int(self.stamps_ns[i + 1])) for i in gap_idx]
@@ -476,6 +478,7 @@ class InertialNavigator:
             r[4:], H[4:] = rd, Hd
             Rf[4:, 4:] = np.eye(m - 4) * self.noise.rotor_drag_sigma**2
         S = H @ self.P @ H.T + Rf
+        self.last_prediction = (np.array([self.x[4], self.x[5], self.yaw]), H[:3] @ self.P @ H[:3].T)
         d2 = float(r[:3] @ np.linalg.solve(S[:3, :3], r[:3]))
         K = np.linalg.solve(S, H @ self.P).T
         self._correct(K, H, r, Rf)

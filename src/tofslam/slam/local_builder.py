@@ -152,6 +152,27 @@ class Submap:
     node_ids: list[int] = field(default_factory=list)
 
 
+@dataclass(frozen=True)
+class MatchRecord:
+    """What a node's scan match told the navigator, in the local frame (``matches.csv``).
+
+    Attributes:
+        pose: (3,) x, y, yaw the match gave (after the remap along a degenerate direction).
+        covariance: (3, 3) the covariance it was fused with (x, y, yaw; loose along a
+            degenerate direction).
+        n_points: points in the match.
+        prediction: (3,) the navigator's prediction at the scan, before the update (None
+            without the inertial navigator).
+        prediction_covariance: (3, 3) its covariance (None likewise).
+    """
+
+    pose: np.ndarray
+    covariance: np.ndarray
+    n_points: int
+    prediction: np.ndarray | None = None
+    prediction_covariance: np.ndarray | None = None
+
+
 @dataclass
 class Node:
     """A trajectory node: one matched scan.
@@ -168,6 +189,7 @@ class Node:
         matched_submap: the submap it was matched against (-1 for the first scans).
         navigator: the inertial navigator's posterior at the node (``ins.STATE_COLUMNS``), or
             None without one (the complementary estimator).
+        match: the scan match fused at the node (None when it was not matched).
         map_conflict: share of its hits older submaps saw as free beyond its own submaps' share
             (``PoseGraph.map_conflicts``, set at the end of the run; NaN when not judged).
     """
@@ -187,6 +209,7 @@ class Node:
     used_correlative: bool
     navigator: np.ndarray | None = None
     map_conflict: float = float("nan")
+    match: MatchRecord | None = None
 
     @property
     def low_quality(self) -> bool:
@@ -448,8 +471,8 @@ class LocalTrajectoryBuilder:
         )
 
     def _fuse(self, t_ref: int, pose: np.ndarray, match_cov: np.ndarray, res, degenerate: bool, ddir: np.ndarray,
-              flags: list[str]) -> np.ndarray:
-        """Correct the navigator with the matched pose; return its posterior (x, y, yaw)."""
+              flags: list[str]) -> tuple[np.ndarray, MatchRecord]:
+        """Correct the navigator with the matched pose; return its posterior (x, y, yaw) and the record."""
         cfg = self.cfg
         R = np.zeros((3, 3))
         R[:2, :2] = match_cov
@@ -462,7 +485,8 @@ class LocalTrajectoryBuilder:
         direction = ddir if when == "open_direction" and degenerate and not flags else None
         if self.ins.update_pose(t_ref, pose, R, use_drag, direction) > cfg.matcher.max_innovation_chi2:
             flags.append("inconsistent")
-        return self._navigator_pose()
+        prediction, prediction_cov = self.ins.last_prediction
+        return self._navigator_pose(), MatchRecord(pose.copy(), R, res.n_points, prediction, prediction_cov)
 
     def _navigator_pose(self) -> np.ndarray:
         """The navigator's posterior (x, y, yaw)."""
@@ -483,6 +507,7 @@ class LocalTrajectoryBuilder:
         ddir = np.zeros(2)
         used_corr = False
         matched = -1
+        record = None
         pose = pred.copy()
         if self.active and len(scan.hits_xy) >= cfg.scan.min_hits:
             sm = self.active[0]
@@ -531,7 +556,7 @@ class LocalTrajectoryBuilder:
             flags.append("few_hits")
         if self.ins is not None:
             if matched >= 0:
-                pose = self._fuse(t_ref, pose, match_cov, res, degenerate, ddir, flags)
+                pose, record = self._fuse(t_ref, pose, match_cov, res, degenerate, ddir, flags)
             elif cfg.imu.rotor_drag_unmatched and self._last_ns is not None and self.ins.drag_per_s is not None:
                 # No match (too few hits, a room wider than the reach): the drag alone checks the
                 # velocity the navigator dead-reckons on.
@@ -547,6 +572,10 @@ class LocalTrajectoryBuilder:
             if degenerate:
                 # Along the degenerate direction the remapped pose is the prediction: no information.
                 R = R + (cfg.pose_graph.degenerate_sigma_m**2) * np.outer(ddir, ddir)
+            R3 = np.zeros((3, 3))
+            R3[:2, :2] = R
+            R3[2, 2] = res.yaw_variance(math.radians(cfg.matcher.yaw_sigma_deg))
+            record = MatchRecord(pose.copy(), R3, res.n_points)
             d2 = self.kf.innovation_distance(pose[:2], R)
             if d2 > cfg.matcher.max_innovation_chi2:
                 # Scan and IMU disagree beyond chance: one of them is wrong (slip, wrong match).
@@ -569,6 +598,7 @@ class LocalTrajectoryBuilder:
             degeneracy_ratio=ratio, degenerate=degenerate, degenerate_dir=ddir, flags=flags,
             submaps=[matched] if matched >= 0 else [], matched_submap=matched, inserted=False,
             used_correlative=used_corr, navigator=None if self.ins is None else self.ins.state_summary(),
+            match=record,
         )
         self.nodes.append(node)
         if len(scan.hits_xy) + len(scan.free_ends_xy) > 0 and self._motion_filter_passes(t_ref, pose):
