@@ -104,6 +104,10 @@ def test_a_run_without_matches_or_truth_is_a_clear_error(tmp_path):
         match_consistency(tmp_path)
     t, xy, yaw = _truth(10, 0.2)
     run = _write(tmp_path, t, xy, yaw, xy, yaw)
+    text = (run / "matches.csv").read_text()
+    (run / "matches.csv").write_text(text.replace(",50,0,", ",fifty,0,", 1))
+    with pytest.raises(EvaluationError, match="matches.csv: line 2: n_points 'fifty' is not a number"):
+        match_consistency(run)
     (run / "ground_truth_matched.tum").unlink()
     with pytest.raises(EvaluationError, match="ground_truth_matched.tum: missing"):
         match_consistency(run)

@@ -11,8 +11,8 @@ So each node's truth is brought into the local frame by the 2D transform that fi
 the local trajectory over the nodes within ``window_s`` of it: the rotation is the mean heading
 offset (the gyro-propagated heading is far more precise over a few seconds than a rotation
 fitted to positions a few centimetres off), the translation the mean position offset once each
-node's truth is turned by its own heading offset. The error left is the match's own over that span, not the drift. Written by hand: evo
-aligns whole trajectories, not a window per pose.
+node's truth is turned by its own heading offset. The error left is the match's own over that
+span, not the drift. Written by hand: evo aligns whole trajectories, not a window per pose.
 """
 
 from __future__ import annotations
@@ -78,7 +78,13 @@ def _read_matches(path: Path) -> dict[str, np.ndarray]:
     for key in rows[0] if rows else need:
         if key in ("t", "flags"):
             continue
-        cols[key] = np.array([float(r[key]) if r[key] != "" else np.nan for r in rows])
+        vals = []
+        for line_no, r in enumerate(rows, start=2):
+            try:
+                vals.append(float(r[key]) if r[key] not in ("", None) else np.nan)
+            except ValueError:
+                raise EvaluationError(f"{path}: line {line_no}: {key} '{r[key]}' is not a number") from None
+        cols[key] = np.array(vals)
     return cols
 
 
