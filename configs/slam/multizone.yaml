@@ -76,7 +76,7 @@ matcher:
   max_innovation_chi2: 13.8
   wall_window_cells: 2
   skip_unknown: true
-  position_sigma_m: 0.03
+  position_sigma_m: 0.01
   yaw_sigma_deg: 0.5
   keep_matched_position: true
   free_space_weight: 0.0

@@ -277,7 +277,9 @@ class MatcherConfig(StrictModel):
                     "Measured: thesis-2d 8 x 3x3 220 ms 2.75 m 11.1 -> 5.7 cm, thesis-2d-physical 13 -> 14 of 17 tracked",
     )
     position_sigma_m: float = Field(
-        0.03, gt=0.0, description="motion filter: std of a matched position along its best-constrained direction"
+        0.03, gt=0.0,
+        description="floor of a matched position's std in every direction (the fit's own covariance below it is "
+                    "raised to it); family defaults: dense 0.03, multizone 0.01, sparse 0.002 m"
     )
     yaw_sigma_deg: float = Field(
         0.5, gt=0.0, description="ins: floor of the matched yaw's standard deviation (a perfect fit is not exact)"
@@ -418,7 +420,20 @@ class SlamConfig(StrictModel):
 
 # Family defaults: only what differs from the model defaults above (which are the multizone ones).
 FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
-    "multizone": {},
+    "multizone": {
+        # A matched position's covariance is the fit's, floored at 1 cm in every direction (the
+        # model default, 3 cm, stays for dense clouds: 1.5 cm measured 5.3 -> 7.2 cm there).
+        # benchmarks/match_consistency.py on thesis-a's 8 x 3x3 220 ms 2.75 m row: at 3 cm the
+        # matches' NEES was 0.07 (thesis model) and 0.50 (physical), far more accurate than stated.
+        # Measured 0.03 -> 0.01 m (tofslam study, cumulated RMS summed over rows, capped at 3 m):
+        # thesis-2d seeds 0/1/2 218/211/220 -> 183/209/201 cm, targets 15/11/10 -> 15/15/12 of 17
+        # (thesis-b's worst error 1.12/0.50/0.27 -> 0.53/0.97/0.46 m); thesis-2d-physical seeds
+        # 0/1/2 780/756/691 -> 759/740/719 cm, 47 of 51 rows tracked either way; held out, seeds
+        # 3/4 903/1246 -> 753/1159 cm, tracked 27 -> 30 of 34; office-c seeds 0-4 5306 -> 5622 cm,
+        # tracked 1 -> 3 of 30. 1.5 cm: thesis-2d seed 0 190 cm, physical seeds 0-2 2304 cm with 45
+        # rows tracked, office-c seeds 0-2 2733 cm.
+        "matcher": {"position_sigma_m": 0.01},
+    },
     "dense": {
         # The thesis's dense settings (section 4.2.1.1): z band -0.10..0.50 m, min range 0.4 m;
         # a voxel filter; 5 cm cells (after the z band only a few hundred rays per sweep remain,
@@ -455,8 +470,7 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         # (held out, 13 x 2x2 and 1x1 30 Hz 4 m rows added) 2x2 334/677/427 -> 112/83/44 cm, 1x1
         # 91/219/30 -> 70/574/77 cm. Other floors (tofslam slam on the studies' recordings, summed
         # over seeds 0-2; 0.002 m: 1x1 84, 2x2 28, physical 2x2 95 cm): 0.01 m 77, 38, 91 cm;
-        # 0.015 m 97, 42, 109 cm. The multizone family keeps 3 cm: at 1 cm its 14 thesis-2d rows
-        # summed 180/173/165 -> 146/169/150 cm, but the physical ones 438/409/357 -> 416/411/380 cm.
+        # 0.015 m 97, 42, 109 cm.
         "matcher": {"translation_weight": 2.0, "keep_matched_position": False, "position_sigma_m": 0.002},
     },
 }
