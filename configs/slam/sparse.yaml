@@ -36,6 +36,9 @@ imu:
   gap_accel_sigma_mps2: 2.0
   gap_rate_sigma_rad_s: 0.5
   max_speed_mps: 4.0
+  drag_divergence_mps: 0.5
+  drag_divergence_window_s: 2.0
+  drag_divergence_chi2: 13.8
   vertical_velocity_sigma_mps: 0.5
   rotor_drag: true
   rotor_drag_unmatched: true

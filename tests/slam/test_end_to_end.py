@@ -156,6 +156,22 @@ def test_a_runaway_navigator_is_restarted_and_flagged(flight, monkeypatch):
     assert result.low_quality_share >= len(flagged) / len(nodes)
 
 
+def test_a_navigator_the_rotor_drag_contradicts_for_seconds_is_restarted_and_flagged(flight):
+    # The synthetic IMU has no rotor drag in its specific force: given a drag coefficient, the
+    # drag says the drone hovers while it flies its loop at about 1 m/s. The navigator, held by
+    # the matches, keeps the flown velocity, so the gap persists and the check fires; with the
+    # check off, or a threshold above the flight's speed, it does not.
+    base = {"imu": {"rotor_drag_per_s": 0.15, "rotor_drag_when": "weak_match"}, "loop_closure": {"enabled": False}}
+    def diverged(limit):
+        cfg = {"imu": {**base["imu"], "drag_divergence_mps": limit}, "loop_closure": base["loop_closure"]}
+        return sum("diverged" in n.flags for n in run_slam(flight, config=cfg).output.nodes)
+
+    assert diverged(0.5) >= 2
+    assert diverged(5.0) == 0 and diverged(None) == 0
+    # The default run has no drag coefficient: the check cannot fire there.
+    assert not any("diverged" in n.flags for n in run_slam(flight).output.nodes)
+
+
 def test_layout_beside_the_recording_sets_the_mode_reach_cut(flight, tmp_path):
     from tofslam.sensors.layout import load_layout
 

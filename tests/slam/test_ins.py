@@ -280,3 +280,28 @@ def test_the_drag_coefficient_comes_from_the_config_or_vehicle_yaml_beside_the_r
     assert "vehicle.yaml" in report.warnings[-1] and "rotor_drag_per_s" in report.warnings[-1]
     off = cfg.model_copy(update={"imu": cfg.imu.model_copy(update={"rotor_drag": False})})
     assert _rotor_drag(Inp(tmp_path), off, report) is None
+
+
+def test_the_drag_velocity_gap_is_the_airspeed_the_drag_implies_minus_the_navigators():
+    from dataclasses import replace
+
+    mu, v = 0.15, 1.2
+    t, gyro, acc = _drag_flight(mu, v, 0.0)
+    noise = replace(NOISE, initial_velocity_sigma=2.0, initial_accel_bias_sigma=0.01, rotor_drag_per_s=mu,
+                    rotor_drag_sigma=0.01)
+    nav = InertialNavigator(_ns(t), gyro, acc, noise, max_gap_s=0.1)
+    # At rest in the navigator's eyes (velocity zero, no bias), the gap is the body specific force
+    # over the drag coefficient: g sin(theta) / mu = v cos(theta) along the body x axis.
+    theta = math.atan2(mu * v, G)
+    gap, cov = nav.drag_velocity_gap(T0 + 250_000_000)
+    assert gap == pytest.approx([G * math.sin(theta) / mu, 0.0], abs=1e-3)
+    sd0 = math.sqrt(cov[0, 0])
+    assert sd0 > 1.0  # 2 m/s of initial velocity uncertainty: a gap of 1.2 m/s is no contradiction yet
+    for k in range(1, 40):
+        stamp = T0 + k * 250_000_000
+        nav.update_drag(stamp)
+        nav.advance_to(stamp)
+    gap, cov = nav.drag_velocity_gap(T0 + 40 * 250_000_000)
+    assert np.hypot(*gap) < 0.05 and math.sqrt(cov[0, 0]) < 0.2 * sd0
+    off = InertialNavigator(_ns(t), gyro, acc, replace(noise, rotor_drag_per_s=None), max_gap_s=0.1)
+    assert off.drag_velocity_gap(T0 + 250_000_000) is None

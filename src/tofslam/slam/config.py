@@ -135,6 +135,21 @@ class ImuConfig(StrictModel):
         description="ins: a horizontal speed above this (beyond the planner's 3 m/s limit) means the filter has "
                     "diverged: its velocity is restarted at zero and the node flagged 'diverged'",
     )
+    drag_divergence_mps: float | None = Field(
+        0.5, gt=0.0,
+        description="ins: the navigator has diverged when the airspeed the rotor drag implies (with a drag "
+                    "coefficient) differs from its velocity by more than this on average over "
+                    "drag_divergence_window_s, and beyond drag_divergence_chi2 of the gap's own covariance (an "
+                    "accelerometer bias not yet estimated leaves a gap of bias / drag coefficient); it is then "
+                    "restarted and flagged 'diverged' as for max_speed_mps. Catches a navigator that runs away at "
+                    "a plausible speed with a map built from its own velocity. Measured (office-c, seeds 0-4, 30 "
+                    "runs): runs ending more than 10 m off 7 -> 5, the worst 163 -> 38 m; thesis-2d seeds 0-2 and "
+                    "thesis-2d-physical seeds 0-4 unchanged but for one lost 1x1 run (19 -> 23 m). null = off",
+    )
+    drag_divergence_window_s: float = Field(2.0, gt=0.0, description="ins: the window of that average")
+    drag_divergence_chi2: float = Field(
+        13.8, gt=0.0, description="ins: the mean gap's chi^2 (2 dof) against its covariance must exceed this too"
+    )
     vertical_velocity_sigma_mps: float = Field(
         0.5, gt=0.0, description="ins: zero-vertical-velocity pseudo-measurement at each scan (the height is not measured)"
     )

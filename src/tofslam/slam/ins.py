@@ -516,6 +516,27 @@ class InertialNavigator:
         K = np.linalg.solve(S, H @ self.P).T
         self._correct(K, H, r, Rf)
 
+    def drag_velocity_gap(self, stamp_ns: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """The body-frame horizontal airspeed the rotor drag implies minus the navigator's velocity.
+
+        -(f - b_a) / mu from the specific force averaged over the drag window, against the
+        navigator's velocity turned into the body frame. Near zero (the wind, the drag model's
+        error) while the navigator tracks; a persistent gap of a metre per second means it has run
+        away with a map built from its own wrong velocity.
+
+        Returns:
+            (gap (2,), its (2, 2) covariance from the state's and the drag model's), or None
+            without a drag coefficient.
+        """
+        mu = self.drag_per_s
+        if mu is None:
+            return None
+        self.advance_to(stamp_ns)
+        rd, Hd = self._drag_rows(mu)
+        # rd = f - h(x): the gap is -rd / mu; its covariance from the state's and the drag model's.
+        cov = (Hd @ self.P @ Hd.T + np.eye(2) * self.noise.rotor_drag_sigma**2) / mu**2
+        return -rd / mu, cov
+
     def restart_after_divergence(self, stamp_ns: int, sigma_mps: float) -> None:
         """Restart after a divergence: velocity zero with ``sigma_mps``, tilt and biases uncertain again.
 

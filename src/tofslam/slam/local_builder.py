@@ -369,6 +369,7 @@ class LocalTrajectoryBuilder:
         self._last_ns: int | None = None
         self._last_inserted: tuple[int, np.ndarray] | None = None
         self._uncertain = True
+        self._drag_gaps: list[tuple[int, np.ndarray, np.ndarray]] = []
 
     # -- prediction ---------------------------------------------------------------------------
     def _imu_dv(self, stamp_ns: int) -> tuple[float, np.ndarray, float]:
@@ -488,6 +489,28 @@ class LocalTrajectoryBuilder:
         prediction, prediction_cov = self.ins.last_prediction
         return self._navigator_pose(), MatchRecord(pose.copy(), R, res.n_points, prediction, prediction_cov)
 
+    def _drag_diverged(self, t_ref: int) -> np.ndarray | None:
+        """The mean drag velocity gap (body frame) over the window when it exceeds ``imu.drag_divergence_mps``."""
+        c = self.cfg.imu
+        if c.drag_divergence_mps is None:
+            return None
+        got = self.ins.drag_velocity_gap(t_ref)
+        if got is None:
+            return None
+        gap, cov = got
+        window_ns = int(c.drag_divergence_window_s * 1e9)
+        self._drag_gaps.append((t_ref, gap, cov))
+        while self._drag_gaps and self._drag_gaps[0][0] < t_ref - window_ns:
+            self._drag_gaps.pop(0)
+        if t_ref - self._drag_gaps[0][0] < 0.9 * window_ns:
+            return None  # the window is not full yet
+        mean = np.mean([g for _, g, _ in self._drag_gaps], axis=0)
+        cov = np.mean([k for _, _, k in self._drag_gaps], axis=0)  # the drag model's error is not averaged away
+        if float(np.hypot(*mean)) <= c.drag_divergence_mps or float(mean @ np.linalg.solve(cov, mean)) <= c.drag_divergence_chi2:
+            return None
+        self._drag_gaps.clear()
+        return mean
+
     def _navigator_pose(self) -> np.ndarray:
         """The navigator's posterior (x, y, yaw)."""
         x = self.ins.x
@@ -587,7 +610,15 @@ class LocalTrajectoryBuilder:
             self.kf.x[:2] = pose[:2]
         # A correlative search next time after a bad or missing match or an input gap; the
         # "unmapped"/"inconsistent" flags only report risk.
-        if self.ins is not None and float(np.hypot(*self.ins.velocity[:2])) > cfg.imu.max_speed_mps:
+        drag_gap = self._drag_diverged(t_ref) if self.ins is not None else None
+        if drag_gap is not None:
+            # The drag says the drone flies at another speed than the navigator, for seconds on end:
+            # it has run away with a map built from its own velocity. Restart it, search wide
+            # (restarting at the drag's velocity instead measured worse: office-c's 6 x 4x4 row at
+            # seed 0, without the chi^2 test, 58.7 m cumulated RMS against 26.8 m).
+            self.ins.restart_after_divergence(t_ref, cfg.imu.initial_velocity_sigma_mps)
+            flags.append("diverged")
+        elif self.ins is not None and float(np.hypot(*self.ins.velocity[:2])) > cfg.imu.max_speed_mps:
             # Faster than the drone can fly: the navigator has diverged (a tilt or bias estimate
             # run away while the map it built moved with it). Restart it, search wide.
             self.ins.restart_after_divergence(t_ref, cfg.imu.initial_velocity_sigma_mps)
