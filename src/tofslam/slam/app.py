@@ -24,6 +24,7 @@ import numpy as np
 from tofslam.config import atomic_write_text, model_to_yaml
 from tofslam.errors import SlamError, TofslamError
 from tofslam.geometry import Trajectory
+from tofslam.io.tum import format_stamp_s
 from tofslam.slam.config import SlamConfig, load_user_config, resolve_config
 from tofslam.slam.diagnostics import InputReport, analyse_imu, analyse_tof
 from tofslam.slam.imu import rest_gyro_bias, run_attitude_filter
@@ -399,7 +400,7 @@ def _quality_csv(out: SlamOutput) -> str:
     for n, p in zip(out.nodes, out.poses_xy_yaw):
         nav = blank if n.navigator is None else [f"{v:.6g}" for v in n.navigator]
         w.writerow([
-            f"{n.stamp_ns // 1_000_000_000}.{n.stamp_ns % 1_000_000_000:09d}", f"{p[0]:.4f}", f"{p[1]:.4f}", f"{p[2]:.5f}",
+            format_stamp_s(n.stamp_ns), f"{p[0]:.4f}", f"{p[1]:.4f}", f"{p[2]:.5f}",
             "" if np.isnan(n.score) else f"{n.score:.4f}",
             "" if np.isnan(n.degeneracy_ratio) else f"{n.degeneracy_ratio:.4f}",
             int(n.degenerate), int(n.low_quality), "|".join(n.flags), int(n.used_correlative),
@@ -426,7 +427,7 @@ def _matches_csv(out: SlamOutput) -> str:
         pred = ([""] * 7 if m.prediction is None else
                 [*(f"{v:.6f}" for v in m.prediction), *(f"{v:.6g}" for v in (P[0, 0], P[0, 1], P[1, 1], P[2, 2]))])
         w.writerow([
-            f"{n.stamp_ns // 1_000_000_000}.{n.stamp_ns % 1_000_000_000:09d}", n.index,
+            format_stamp_s(n.stamp_ns), n.index,
             *(f"{v:.6f}" for v in n.pose_local), *(f"{v:.6f}" for v in m.pose),
             *(f"{v:.6g}" for v in (C[0, 0], C[0, 1], C[1, 1], C[2, 2])), *pred,
             m.n_points, int(n.degenerate), "|".join(n.flags),

@@ -40,6 +40,7 @@ sparse time-of-flight arrays:
 from __future__ import annotations
 
 import math
+from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -369,7 +370,7 @@ class LocalTrajectoryBuilder:
         self._last_ns: int | None = None
         self._last_inserted: tuple[int, np.ndarray] | None = None
         self._uncertain = True
-        self._drag_gaps: list[tuple[int, np.ndarray, np.ndarray]] = []
+        self._drag_gaps: deque[tuple[int, np.ndarray, np.ndarray]] = deque()
 
     # -- prediction ---------------------------------------------------------------------------
     def _imu_dv(self, stamp_ns: int) -> tuple[float, np.ndarray, float]:
@@ -501,7 +502,7 @@ class LocalTrajectoryBuilder:
         window_ns = int(c.drag_divergence_window_s * 1e9)
         self._drag_gaps.append((t_ref, gap, cov))
         while self._drag_gaps and self._drag_gaps[0][0] < t_ref - window_ns:
-            self._drag_gaps.pop(0)
+            self._drag_gaps.popleft()
         if t_ref - self._drag_gaps[0][0] < 0.9 * window_ns:
             return None  # the window is not full yet
         mean = np.mean([g for _, g, _ in self._drag_gaps], axis=0)
