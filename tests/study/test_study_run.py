@@ -10,6 +10,7 @@ import pytest
 
 from tofslam.cli import main
 from tofslam.evaluate.flags import flag_agreement
+from tofslam.errors import ConfigError
 from tofslam.study import run_study
 
 ROWS = ["a-13-3x3-220ms-4m", "a-8-3x3-220ms-2.75m"]
@@ -137,3 +138,54 @@ def test_a_building_that_cannot_be_flown_fails_its_rows_only(tmp_path):
     assert not boxed.ok and boxed.run.error.startswith("simulation of ") and "MissionError" in boxed.run.error
     assert result.recordings[str(tmp_path / "box.obj")].error is not None
     assert _csv(tmp_path / "out" / "results.csv")["boxed"]["status"] == "failed"
+
+
+SLAM_STUDY = """
+base: thesis-2d
+name: sweep
+quick_duration_s: 3.0
+rows:
+  - name: good
+    label: 8 sensors, 3x3, 220 ms, 2.75 m
+    layout: "ring:8"
+    mode: 3x3-33ms-long
+    cycle_ms: 220.0
+    max_range_m: 2.75
+    thesis: {cumulated_rms_cm: 89.5, source: "section 4.2.4"}
+targets: []
+"""
+
+
+def test_a_slam_block_changes_every_run_and_reuses_the_recordings(tmp_path):
+    import yaml
+
+    path = tmp_path / "sweep.yaml"
+    path.write_text(SLAM_STUDY, encoding="utf-8")
+    out = tmp_path / "study"
+    first = run_study(path, out, jobs=1, quick=True)
+    cfg = yaml.safe_load((out / "runs" / "good" / "config.yaml").read_text(encoding="utf-8"))
+    assert cfg["family"] == "multizone" and cfg["matcher"]["low_score"] != 0.123 and cfg["loop_closure"]["enabled"]
+    assert "with {" not in (out / "results.md").read_text(encoding="utf-8")
+
+    path.write_text(SLAM_STUDY + "slam: {matcher: {low_score: 0.123}, loop_closure: {enabled: false}}\n", encoding="utf-8")
+    second = run_study(path, out, jobs=1, quick=True)
+    assert second.recordings["thesis-a"].reused and not second.rows[0].run.reused
+    cfg = yaml.safe_load((out / "runs" / "good" / "config.yaml").read_text(encoding="utf-8"))
+    # merged over the row's family defaults: the family's own values stay, the seed is the study's
+    assert cfg["family"] == "multizone" and cfg["seed"] == first.seed
+    assert cfg["matcher"]["low_score"] == 0.123 and not cfg["loop_closure"]["enabled"]
+    assert cfg["matcher"]["position_sigma_m"] == 0.01
+    md = (out / "results.md").read_text(encoding="utf-8")
+    assert '"low_score": 0.123' in md and "for every row" in md
+    assert second.rows[0].figure("cumulated_rms_m") > 0
+
+    # the same block again: the run is reused
+    third = run_study(path, out, jobs=1, quick=True)
+    assert third.rows[0].run.reused
+    assert third.rows[0].figure("cumulated_rms_m") == second.rows[0].figure("cumulated_rms_m")
+
+    # an invalid block fails before any work
+    path.write_text(SLAM_STUDY + "slam: {matcher: {low_scor: 0.1}}\n", encoding="utf-8")
+    with pytest.raises(ConfigError, match="matcher.low_scor"):
+        run_study(path, tmp_path / "other", jobs=1, quick=True)
+    assert not (tmp_path / "other").exists()

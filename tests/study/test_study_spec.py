@@ -127,6 +127,10 @@ ROW = """
         ("name: s\nsimulation: {imu: {nois: false}}\nrows:" + ROW, "imu.nois"),
         ("name: s\nemulate: {max_range_m: 3}\nrows:" + ROW, "set per row"),
         ("name: s\nemulate: {model: exact}\nrows:" + ROW, "model"),
+        ("name: s\nslam: {seed: 3}\nrows:" + ROW, "set by the study (--seed) and each row's sensor family"),
+        ("name: s\nslam: {family: dense}\nrows:" + ROW, "set by the study (--seed) and each row's sensor family"),
+        ("name: s\nslam: {matcher: {bogus: 1}}\nrows:" + ROW, "slam: key 'matcher.bogus'"),
+        ("name: s\nslam: {grid: {resolution_m: -1}}\nrows:" + ROW, "grid.resolution_m"),
         ("name: s\nrows:" + ROW.replace("name: r1", "name: r/1"), "key 'rows.0.name'"),
     ],
 )
@@ -142,6 +146,13 @@ def test_base_merges_blocks_and_detects_loops(tmp_path):
     spec, _ = load_study(tmp_path / "b.yaml")
     assert spec.name == "b" and [r.name for r in spec.rows] == ["r1"]
     assert spec.emulate == {"model": "thesis", "timing": "zones"}
+    (tmp_path / "s1.yaml").write_text("name: s1\nslam: {matcher: {low_score: 0.4, degeneracy_ratio: 0.2}}\nrows:" + ROW,
+                                      encoding="utf-8")
+    (tmp_path / "s2.yaml").write_text("base: s1.yaml\nname: s2\nslam: {matcher: {low_score: 0.3}, grid: {resolution_m: 0.05}}\n",
+                                      encoding="utf-8")
+    spec, _ = load_study(tmp_path / "s2.yaml")
+    assert spec.slam == {"matcher": {"low_score": 0.3, "degeneracy_ratio": 0.2}, "grid": {"resolution_m": 0.05}}
+    assert spec.slam_config(7) == {**spec.slam, "seed": 7} and spec.slam_config()["seed"] == spec.seed
     (tmp_path / "c.yaml").write_text("base: d.yaml\nname: c\n", encoding="utf-8")
     (tmp_path / "d.yaml").write_text("base: c.yaml\nname: d\n", encoding="utf-8")
     with pytest.raises(ConfigError, match="'base' chain loops"):

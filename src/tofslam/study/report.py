@@ -105,7 +105,10 @@ def render_markdown(result: StudyResult) -> str:
     lines += ["", "## Settings", "", f"- study file: {result.spec_path}"]
     lines.append(f"- simulation: {json.dumps(spec.simulation, sort_keys=True) if spec.simulation else 'SimConfig defaults'}")
     lines.append(f"- emulation: {json.dumps(spec.emulate, sort_keys=True) if spec.emulate else 'EmulateConfig defaults'}")
-    lines.append("- SLAM: the defaults of each row's sensor family (no per-row tuning)")
+    if spec.slam:
+        lines.append(f"- SLAM: the defaults of each row's sensor family (no per-row tuning), with {json.dumps(spec.slam, sort_keys=True)} for every row")
+    else:
+        lines.append("- SLAM: the defaults of each row's sensor family (no per-row tuning)")
     for w, info in result.recordings.items():
         state = f"failed: {info.error}" if info.error else ("reused" if info.reused else "simulated")
         dur = f", {info.duration_s:.1f} s of flight" if info.duration_s is not None else ""

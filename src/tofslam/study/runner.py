@@ -459,7 +459,7 @@ def run_study(
 
     sim_configs = {w: spec.sim_config(w, seed, duration) for w in spec.worlds(selected)}
     rec_dirs = {w: out / "recordings" / _world_folder(w) for w in sim_configs}
-    slam_config = {"seed": seed}
+    slam_config = spec.slam_config(seed)
     total = len(selected)
     done = 0
     runs: dict[str, RowRun] = {}

@@ -8,13 +8,18 @@ A study file (``configs/studies/*.yaml``) holds:
   recording (``world``, ``seed`` and ``duration_s`` are set by the study);
 - ``emulate``: :class:`tofslam.emulate.EmulateConfig` keys shared by every sparse row (the row
   itself gives ``layout``, ``mode``, ``cycle_ms`` and ``max_range_m``; the study gives ``seed``);
+- ``slam``: :class:`tofslam.slam.config.SlamConfig` keys to change for every row, merged over
+  each row's family defaults (``seed`` is the study's, ``family`` stays the row's): a sweep of one
+  SLAM setting over all rows on the same recordings (runs whose settings changed are redone, the
+  recordings and emulations are reused);
 - ``rows``: one :class:`StudyRow` per setup, each with the thesis's own figures
   (:class:`ThesisFigures`) and where in the thesis they come from;
 - ``targets``: :class:`TargetRule` entries (issue 5's targets), each naming the rows it applies to.
 
 A file may start from another with ``base: NAME_OR_PATH``: its top-level keys replace the base's,
-except ``simulation`` and ``emulate``, which are merged key by key (so a variant that changes the
-sensor model or switches IMU noise on names only what differs).
+except ``simulation``, ``emulate`` and ``slam``, which are merged key by key (so a variant that
+changes the sensor model, switches IMU noise on or changes one SLAM setting names only what
+differs).
 """
 
 from __future__ import annotations
@@ -41,7 +46,8 @@ ROW_EMULATE_KEYS = ("layout", "mode", "cycle_ms", "max_range_m", "seed")
 STUDY_SIM_KEYS = ("world", "seed", "duration_s")
 """SimConfig keys the study sets per building; the ``simulation`` block may not give them."""
 
-MERGED_KEYS = ("simulation", "emulate")
+MERGED_KEYS = ("simulation", "emulate", "slam")
+STUDY_SLAM_KEYS = ("seed", "family")
 """Top-level keys of a derived study merged into its base's key by key (the others replace)."""
 
 WORLD_FILE_SUFFIXES = (".yaml", ".yml", ".obj", ".stl", ".ply")
@@ -176,6 +182,7 @@ class StudySpec(StrictModel):
     quick_duration_s: float = Field(8.0, gt=0.0, description="flight length of --quick runs, seconds")
     simulation: dict[str, Any] = Field(default_factory=dict)
     emulate: dict[str, Any] = Field(default_factory=dict)
+    slam: dict[str, Any] = Field(default_factory=dict)
     rows: list[StudyRow] = Field(min_length=1)
     targets: list[TargetRule] = Field(default_factory=list)
 
@@ -193,6 +200,14 @@ class StudySpec(StrictModel):
         given = [k for k in ROW_EMULATE_KEYS if k in value]
         if given:
             raise ValueError(f"{', '.join(given)} are set per row (or by --seed), not for the whole study")
+        return value
+
+    @field_validator("slam")
+    @classmethod
+    def _no_study_slam_keys(cls, value: dict[str, Any]) -> dict[str, Any]:
+        given = [k for k in STUDY_SLAM_KEYS if k in value]
+        if given:
+            raise ValueError(f"{', '.join(given)} are set by the study (--seed) and each row's sensor family, not here")
         return value
 
     @model_validator(mode="after")
@@ -257,6 +272,23 @@ class StudySpec(StrictModel):
         data.update(layout=row.layout, mode=row.mode, cycle_ms=row.cycle_ms, max_range_m=row.max_range_m)
         data["seed"] = self.seed if seed is None else seed
         return validate_model(EmulateConfig, data, f"study '{self.name}': row '{row.name}' emulate")
+
+    def slam_config(self, seed: int | None = None) -> dict[str, Any]:
+        """The SLAM keys every row's run changes over its family's defaults: the ``slam`` block and the seed."""
+        data = copy.deepcopy(self.slam)
+        data["seed"] = self.seed if seed is None else seed
+        return data
+
+    def check_slam(self, path: Path) -> None:
+        """Validate the ``slam`` block against every family's defaults (before any work).
+
+        Raises:
+            ConfigError: unknown key or invalid value, naming the key.
+        """
+        from tofslam.slam.config import FAMILY_OVERRIDES, resolve_config
+
+        for family in FAMILY_OVERRIDES:
+            resolve_config(self.slam_config(), family, f"{path}: slam")
 
     def rules_for(self, row_name: str) -> list[TargetRule]:
         return [t for t in self.targets if t.applies_to(row_name)]
@@ -393,6 +425,7 @@ def _check_stages(spec: StudySpec, path: Path) -> None:
         if world not in builtins and not Path(world).is_file():
             raise ConfigError(f"{path}: world '{world}' is neither a built-in world ({', '.join(builtins)}) nor a file")
         spec.sim_config(world)
+    spec.check_slam(path)
     for row in spec.rows:
         if row.dense:
             continue
