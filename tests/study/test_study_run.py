@@ -189,3 +189,57 @@ def test_a_slam_block_changes_every_run_and_reuses_the_recordings(tmp_path):
     with pytest.raises(ConfigError, match="matcher.low_scor"):
         run_study(path, tmp_path / "other", jobs=1, quick=True)
     assert not (tmp_path / "other").exists()
+
+
+def test_parse_seeds():
+    from tofslam.study.seeds import parse_seeds
+
+    assert parse_seeds("0,1,2") == [0, 1, 2]
+    assert parse_seeds("3-5") == [3, 4, 5]
+    assert parse_seeds("0-2, 7, 1") == [0, 1, 2, 7]
+    for bad, needle in [("a", "expected non-negative"), ("5-3", "runs backwards"), ("-1", "expected non-negative"),
+                        ("0-5000", "more than 1000"), ("", "expected non-negative")]:
+        with pytest.raises(ConfigError, match=needle):
+            parse_seeds(bad)
+
+
+def test_a_study_over_seeds_tables_every_row_across_them(tmp_path, capsys):
+    from tofslam.study.seeds import run_seeds
+
+    path = tmp_path / "sweep.yaml"
+    path.write_text(SLAM_STUDY.replace("targets: []", "targets:\n  - {name: lenient, rows: [good], not_lost: true}"),
+                    encoding="utf-8")
+    out = tmp_path / "seeds"
+    result = run_seeds(path, out, [0, 1], jobs=1, quick=True)
+    per_seed = [_csv(out / f"seed-{s}" / "results.csv")["good"] for s in (0, 1)]
+    cums = [float(r["cumulated_rms_cm"]) for r in per_seed]
+    assert cums[0] != cums[1]  # two flights, two noise draws
+    row = result.rows[0]
+    assert [row.cumulated_m[s] * 100 for s in (0, 1)] == pytest.approx(cums, rel=1e-5)  # the CSV's 6 digits
+    assert row.median_m * 100 == pytest.approx(sum(cums) / 2, rel=1e-5)
+    assert row.worst_m * 100 == pytest.approx(max(cums), rel=1e-5)
+    lost = [r["lost"] == "yes" for r in per_seed]
+    assert row.n_not_lost == lost.count(False) and row.n_judged == 2
+    assert row.n_met == sum(r["target_met"] == "yes" for r in per_seed)
+    table = _csv(out / "seeds.csv")["good"]
+    assert float(table["cumulated_rms_cm_seed_1"]) == pytest.approx(cums[1], rel=1e-5)
+    assert float(table["worst_cm"]) == pytest.approx(max(cums), rel=1e-5) and table["seeds"] == "2"
+    md = (out / "seeds.md").read_text(encoding="utf-8")
+    c0, c1 = (row.cumulated_m[s] * 100 for s in (0, 1))
+    assert f"| good | 89.50 | {c0:.2f} | {c1:.2f} | {(c0 + c1) / 2:.2f} | {max(c0, c1):.2f} | {row.n_not_lost} of 2 |" in md
+    assert json.loads((out / "seeds.json").read_text(encoding="utf-8"))["seeds"] == [0, 1]
+
+    # an interrupted first run (seed folders, no seeds.json yet) resumes too
+    (out / "seeds.json").unlink()
+    (out / "seeds.md").unlink()
+    (out / "seeds.csv").unlink()
+    # again into the same folder: every seed's runs are reused
+    again = run_seeds(path, out, [0, 1], jobs=1, quick=True)
+    assert all(s.rows[0].run.reused for s in again.studies)
+    # the CLI: one seed option at a time, and a foreign folder is refused
+    assert main(["study", str(path), "--out", str(out), "--seeds", "0", "--seed", "1", "--quick"]) == 2
+    (tmp_path / "foreign").mkdir()
+    (tmp_path / "foreign" / "notes.txt").write_text("mine")
+    assert main(["study", str(path), "--out", str(tmp_path / "foreign"), "--seeds", "0-1", "--quick"]) == 2
+    err = capsys.readouterr().err
+    assert "--seed and --seeds" in err and "holds no seeds.json" in err

@@ -28,6 +28,11 @@ def study(
     quick_duration: Annotated[
         float | None, typer.Option("--quick-duration", help="Cut every flight to this many seconds (implies --quick).")
     ] = None,
+    seeds: Annotated[
+        str | None,
+        typer.Option("--seeds", help="Run the study at each of these seeds (0,1,2 or 0-4) into OUT/seed-N and table "
+                                     "every row across them in OUT/seeds.md/csv."),
+    ] = None,
 ) -> None:
     """Run every row of a study (simulate, emulate, SLAM, evaluate) and write results.md/csv/png."""
     from rich.console import Console
@@ -49,8 +54,20 @@ def study(
         def progress(done: int, total: int, message: str) -> None:
             bar.update(task, completed=done, total=total, description=escape(message))
 
-        result = run_study(name, out, jobs=jobs, force=force, rows=selected, seed=seed, quick=quick,
-                           quick_duration_s=quick_duration, progress=progress)
+        if seeds is not None:
+            from tofslam.errors import ConfigError
+            from tofslam.study.seeds import parse_seeds, run_seeds
+
+            if seed is not None:
+                raise ConfigError("--seed and --seeds: give one of them")
+            many = run_seeds(name, out, parse_seeds(seeds), progress=progress, force=force, jobs=jobs, rows=selected,
+                             quick=quick, quick_duration_s=quick_duration)
+        else:
+            result = run_study(name, out, jobs=jobs, force=force, rows=selected, seed=seed, quick=quick,
+                               quick_duration_s=quick_duration, progress=progress)
+    if seeds is not None:
+        _print_seeds(many)
+        return
 
     table = Table(title=f"{escape(result.spec.name)}: ours vs thesis", caption="cm unless stated; targets in results.md")
     width = max((len(r.row.name) for r in result.rows), default=3)
@@ -73,6 +90,30 @@ def study(
     screen.print(f"targets met: {met} of {judged}; failed rows: {result.n_failed}; "
                     f"{result.elapsed_s:.0f} s with {result.jobs} job(s); wrote {escape(str(result.files['md']))}, "
                     f"results.csv, results.png")
+
+
+def _print_seeds(result) -> None:
+    from rich.console import Console
+    from rich.markup import escape
+    from rich.table import Table
+
+    from tofslam.study.seeds import _cm
+
+    table = Table(title=f"{escape(result.studies[0].spec.name)} over seeds {', '.join(map(str, result.seeds))}",
+                  caption="cumulated RMS in cm")
+    for header in ["row", "thesis", *(f"seed {s}" for s in result.seeds), "median", "worst", "not lost", "met"]:
+        table.add_column(header, justify="left" if header == "row" else "right", no_wrap=header == "row")
+    for r in result.rows:
+        met = "-" if r.n_judged == 0 else f"{r.n_met}/{r.n_judged}"
+        style = "yellow" if r.n_judged and r.n_met < r.n_judged else None
+        table.add_row(escape(r.name), escape(r.thesis), *(_cm(r.cumulated_m[s]) for s in result.seeds),
+                      "-" if r.median_m is None else _cm(r.median_m), "-" if r.worst_m is None else _cm(r.worst_m),
+                      f"{r.n_not_lost}/{len(result.seeds)}", met, style=style)
+    screen = Console()
+    if not screen.is_terminal:
+        screen = Console(width=max(screen.width, 140))
+    screen.print(table)
+    screen.print(f"wrote {escape(str(result.files['md']))}, seeds.csv; each seed's study in seed-N/")
 
 
 def register(app: typer.Typer) -> None:
