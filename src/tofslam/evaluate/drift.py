@@ -20,11 +20,10 @@ Errors are in the ground-truth frame after the thesis's first-pose compensation
 (:class:`tofslam.evaluate.thesis.OffsetCompensation`, from the first matched node for the local
 poses and from the first node for the final ones, as the run's cumulated RMS). Nodes without a
 match (too few hits) are not in ``matches.csv``: a stretch spans them, its drift is what the
-matched nodes at its ends show. The
-stretches are the windows of ``window_s`` with the largest change of the error vector (not of its
-length: a drift that turns an error around counts in full), taken greedily without overlap; a
-window that moved the error by less than a millimetre is none.
-Written by hand: evo and the thesis metric give errors, not where and how they were made.
+matched nodes at its ends show. The stretches are the windows of ``window_s`` with the largest
+change of the error vector (not of its length: a drift that turns an error around counts in
+full), taken greedily without overlap; a window that moved the error by less than a millimetre is
+none. Written by hand: evo and the thesis metric give errors, not where and how they were made.
 """
 
 from __future__ import annotations
@@ -47,7 +46,7 @@ MIN_DRIFT_M = 1e-3  # a window that moved the error by less is no stretch
 
 @dataclass(frozen=True)
 class DriftStretch:
-    """One stretch of a run where the local trajectory's error grew fastest.
+    """One stretch of a run where the local trajectory's error changed most.
 
     Attributes:
         start_s, end_s: seconds from the first node.

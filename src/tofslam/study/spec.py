@@ -47,8 +47,10 @@ STUDY_SIM_KEYS = ("world", "seed", "duration_s")
 """SimConfig keys the study sets per building; the ``simulation`` block may not give them."""
 
 MERGED_KEYS = ("simulation", "emulate", "slam")
-STUDY_SLAM_KEYS = ("seed", "family")
 """Top-level keys of a derived study merged into its base's key by key (the others replace)."""
+
+STUDY_SLAM_KEYS = ("seed", "family")
+"""SlamConfig keys the study and each row's sensor family set; the ``slam`` block may not give them."""
 
 WORLD_FILE_SUFFIXES = (".yaml", ".yml", ".obj", ".stl", ".ply")
 """A row world ending so is a file (a path relative to the study file), else a built-in name."""
