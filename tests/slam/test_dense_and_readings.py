@@ -60,6 +60,48 @@ def test_reach_detects_clamped_readings():
     assert free.max_hit_range_m == np.inf
 
 
+def test_reach_finds_a_smear_of_readings_toward_the_reach():
+    # Readings thinning out with range (to a fifth of their density at 3.9 m), plus a smear
+    # of 2000 readings in the last 0.5 m and a clamp of 200 at exactly 4.0 m above it.
+    rng = np.random.default_rng(1)
+    cand = rng.uniform(0.3, 3.9, 20000)
+    thin = cand[rng.uniform(0, 1, 20000) < 0.2 + 0.8 * (3.9 - cand) / 3.6]  # density falling to a fifth at 3.9 m
+    smear = rng.uniform(3.4, 3.9, 2000)
+    ranges = np.concatenate([thin, smear, np.full(200, 4.0)])
+    valid = np.ones(len(ranges), bool)
+    top = float(np.concatenate([thin, smear]).max())
+    est = estimate_reach(ranges, valid, None, None, 0.5)
+    assert est.max_hit_range_m == pytest.approx(3.995)  # the clamp stays no-target
+    assert est.smear_from_m == pytest.approx(top - 0.5)
+    n_top = np.sum(np.concatenate([thin, smear]) >= top - 0.5)
+    n_below = np.sum((thin >= top - 1.0) & (thin < top - 0.5))
+    assert est.smear_ratio == pytest.approx(n_top / n_below) and est.smear_ratio > 2.0
+    assert est.smear_share == pytest.approx(n_top / len(ranges))
+    # without the smear the density falls: checked, not found
+    plain = estimate_reach(np.concatenate([thin, np.full(200, 4.0)]), np.ones(len(thin) + 200, bool), None, None, 0.5)
+    assert plain.smear_from_m == np.inf and 0.5 < plain.smear_ratio < 1.0
+    # off by default, and not judged on a band below with too few readings
+    assert np.isnan(estimate_reach(ranges, valid, None, None).smear_ratio)
+    few = estimate_reach(np.array([1.0, 1.2, 3.6, 3.7, 3.8]), np.ones(5, bool), None, None, 0.5)
+    assert few.smear_from_m == np.inf and np.isnan(few.smear_ratio)
+
+
+def test_smeared_readings_are_neither_hits_nor_free_space():
+    tf = {"tof_00": StaticTransform("base_link", "tof_00", np.zeros(3), np.array([1.0, 0, 0, 0]))}
+    r = np.array([1.0, 3.0, 3.6, 4.0], np.float32)
+    pts = np.column_stack([r, np.zeros(4), np.zeros(4)]).astype(np.float32)
+    tof = TofPoints(np.arange(4, dtype=np.int64), np.arange(4, dtype=np.int64), pts, r,
+                    np.zeros(4, np.uint16), np.zeros(4, np.uint8), np.zeros(4, np.uint8))
+    from dataclasses import replace
+
+    reach = replace(estimate_reach(tof.ranges_m, tof.status == 0, 1.0, 3.9), smear_from_m=3.5)
+    rays, _ = tof_rays(tof, tf, reach, 0.05)
+    # 3.6 m (in the smear) is gone; 4.0 m (beyond the hit limit) stays a free-space ray
+    assert rays.stamps_ns.tolist() == [0, 1, 3]
+    assert rays.is_hit.tolist() == [True, True, False]
+    np.testing.assert_allclose(rays.ends_base[2], [1.0, 0.0, 0.0], atol=1e-6)
+
+
 def test_no_target_reading_becomes_free_ray_along_its_zone_axis():
     # One sensor at (0.05, 0, 0) looking along +y (yaw 90 deg); zone 0 valid twice, then no target.
     q = np.array([np.cos(np.pi / 4), 0.0, 0.0, np.sin(np.pi / 4)])

@@ -272,12 +272,22 @@ def _run_sparse(inp: _Inputs, config, report: InputReport, progress: Progress | 
     t_end = int(max(tof.stamps_ns[-1], imu.stamps_ns[-1]))
     analyse_imu(imu.stamps_ns, cfg.imu.max_gap_s, t0, report)
     analyse_tof(tof, t0, t_end, report)
-    reach = estimate_reach(tof.ranges_m, tof.status == 0, cfg.filter.free_space_reach_m, cfg.filter.max_hit_range_m)
+    reach = estimate_reach(tof.ranges_m, tof.status == 0, cfg.filter.free_space_reach_m, cfg.filter.max_hit_range_m,
+                           cfg.filter.drop_reach_smear_m)
     report.lines.append(
         f"no-target readings add free space to {reach.reach_m:.3f} m; valid readings at or beyond "
         f"{reach.max_hit_range_m:.3f} m count as no target ({reach.clamped_share * 100:.1f} % of valid readings sit at "
         f"the largest range)"
     )
+    if np.isfinite(reach.smear_from_m):
+        report.lines.append(
+            f"valid readings from {reach.smear_from_m:.2f} m on are dropped ({reach.smear_share * 100:.1f} % of valid "
+            f"readings): the last {cfg.filter.drop_reach_smear_m:.2f} m below the largest holds {reach.smear_ratio:.1f}x "
+            f"the readings of the band before it, a smear of zone cones averaging across the reach"
+        )
+    elif cfg.filter.drop_reach_smear_m is not None and np.isfinite(reach.smear_ratio):
+        report.lines.append(f"no smear toward the reach (the last {cfg.filter.drop_reach_smear_m:.2f} m holds "
+                            f"{reach.smear_ratio:.2f}x the readings of the band before it)")
     sensor_limits = None
     if cfg.filter.cut_at_mode_reach:
         if inp.reading_model() == "thesis":

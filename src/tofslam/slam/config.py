@@ -47,6 +47,12 @@ class RangeFilterConfig(StrictModel):
                     "(studies thesis-2d and thesis-2d-physical, 33 sparse rows): 1.0 m tracked 8 of 16 physical-model "
                     "rows against 0 at the reach (2 at 1.5 m, 6 at 0.5 m) and kept the thesis-model rows as they were",
     )
+    drop_reach_smear_m: float | None = Field(
+        None, gt=0.0,
+        description="width of the band below the largest reading checked for a smear toward the reach "
+                    "(slam.readings.estimate_reach): when it holds more than twice the readings of the band before it, "
+                    "its readings are dropped, neither hit nor free space; null = not checked",
+    )
     min_z_m: float = Field(-0.3, description="points lower than this relative to the drone (gravity-aligned) are floor hits, dropped")
     max_z_m: float = Field(0.3, description="points higher than this relative to the drone are ceiling hits, dropped")
     voxel_size_m: float = Field(0.0, ge=0.0, description="2D voxel filter of the hits of one scan (0 = off; used for dense clouds)")
@@ -448,6 +454,15 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         # tracked 1 -> 3 of 30. 1.5 cm: thesis-2d seed 0 190 cm, physical seeds 0-2 2304 cm with 45
         # rows tracked, office-c seeds 0-2 2733 cm.
         "matcher": {"position_sigma_m": 0.01},
+        # Readings smeared toward the reach are dropped (slam.readings.estimate_reach): the thesis
+        # reading model's 4 m rows carry 20-22 % of their valid readings in the last 0.5 m, 69.5 %
+        # of them more than 10 cm off; 2.75 m rows and the physical model show no smear, so they are
+        # unchanged. Measured on thesis-2d's five multizone 4 m rows (tofslam study --seeds; cumulated
+        # RMS summed): seeds 0-2 141.9 -> 117.8 cm, targets 11 -> 12 of 15; held out, seeds 3-4
+        # 93.3 -> 77.4 cm, targets 2 -> 7 of 10 (6 x 4x4 400 ms 4 m: 21.0/21.9/19.4/20.0/17.6 ->
+        # 11.8/21.0/16.3/15.9/10.4 cm against its 18.66 target). Not for the sparse family: a cut
+        # there (dropping from 3.46 m) measured 13 x 2x2 9.1/9.3/11.2 -> 17.7/18.4/13.4 cm.
+        "filter": {"drop_reach_smear_m": 0.5},
     },
     "dense": {
         # The thesis's dense settings (section 4.2.1.1): z band -0.10..0.50 m, min range 0.4 m;

@@ -65,18 +65,41 @@ class ReachEstimate:
         max_hit_range_m: valid readings at or beyond this are treated as no target (clamped).
         clamped_share: share of valid readings found piled up at the reach (the thesis's emulation
             shortens readings beyond the maximum distance to it, section 3.4.2).
+        smear_from_m: valid readings from here up to the hit limit are dropped, neither hit nor
+            free space (a smear toward the reach, see :func:`estimate_reach`; inf = none found).
+        smear_ratio: reading density in the top band over the band below it (NaN: not checked);
+            smear_share: share of valid readings in the smear.
     """
 
     reach_m: float
     max_hit_range_m: float
     clamped_share: float
+    smear_from_m: float = float("inf")
+    smear_ratio: float = float("nan")
+    smear_share: float = 0.0
 
 
-def estimate_reach(ranges_m: np.ndarray, valid: np.ndarray, reach_cfg: float | None, max_hit_cfg: float | None) -> ReachEstimate:
+SMEAR_RATIO = 2.0
+"""A top band holding this many times the readings of the band below it is a smear."""
+SMEAR_MIN_READINGS = 200
+"""Readings the band below must hold for the density ratio to be trusted."""
+
+
+def estimate_reach(ranges_m: np.ndarray, valid: np.ndarray, reach_cfg: float | None, max_hit_cfg: float | None,
+                   smear_band_m: float | None = None) -> ReachEstimate:
     """Reach and hit limit from the config, or from the valid ranges when the config says null.
 
     A clamp shows as a pile of valid readings within 5 mm of the largest one; then those readings
     are free space (as Cartographer's max_range below the filter's maximum does, thesis 3.5.1).
+
+    A smear (``smear_band_m`` given): in a building the readings thin out with range, so when the
+    last ``smear_band_m`` below the largest unclamped reading holds more than SMEAR_RATIO times
+    the readings of the band before it, readings are being pushed toward the reach: zone cones
+    that straddle it and average what they saw. On thesis-a with the thesis reading model at 4 m
+    (13 x 4x4 30 Hz, seed 0) the readings reported at 3.5-4 m were 69.5 % more than 10 cm off,
+    median -79.5 cm, against 28.5 % at 3-3.5 m; the ratio was 2.35-2.78 on every such row and
+    0.65-1.53 on every 2.75 m row and every physical-model row. Hand-written: a check of this
+    recording's own range histogram, which no library makes.
     """
     r = np.asarray(ranges_m, np.float64)[np.asarray(valid, bool)]
     r = r[np.isfinite(r)]
@@ -91,7 +114,19 @@ def estimate_reach(ranges_m: np.ndarray, valid: np.ndarray, reach_cfg: float | N
         max_hit = r_max - 0.005
     else:
         max_hit = np.inf
-    return ReachEstimate(reach, max_hit, clamped)
+    smear_from, ratio, smear_share = np.inf, float("nan"), 0.0
+    if smear_band_m is not None:
+        rest = r[r < min(max_hit, r_max - 0.005 if clamped > 0.005 else np.inf)]
+        if len(rest):
+            top = float(rest.max())
+            n_top = int(np.sum(rest >= top - smear_band_m))
+            n_below = int(np.sum((rest >= top - 2 * smear_band_m) & (rest < top - smear_band_m)))
+            if n_below >= SMEAR_MIN_READINGS:
+                ratio = n_top / n_below
+                if ratio > SMEAR_RATIO:
+                    smear_from = top - smear_band_m
+                    smear_share = n_top / len(r)
+    return ReachEstimate(reach, max_hit, clamped, smear_from, ratio, smear_share)
 
 
 def sensor_mounts(tf_static: dict, sensors: np.ndarray) -> tuple[dict[int, np.ndarray], dict[int, np.ndarray], list[int]]:
@@ -178,8 +213,8 @@ def tof_rays(tof, tf_static: dict, reach: ReachEstimate, min_range_m: float,
         valid = valid_all[c]
         rng = tof.ranges_m[c].astype(np.float64)
         limit = limit_of[sensor[c]]
-        hit = valid & (rng < limit) & (rng >= min_range_m)
-        keep = hit | ~valid | (rng >= limit)
+        hit = valid & (rng < np.minimum(limit, reach.smear_from_m)) & (rng >= min_range_m)
+        keep = hit | ~valid | (rng >= limit)  # a smeared reading is neither hit nor free space
         org = origin_of[sensor[c][keep]]
         ends = np.where(hit[keep, None], tof.points_base[c][keep].astype(np.float64),
                         org + zone_axis[inv[c][keep]] * reach.reach_m)
