@@ -456,8 +456,8 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         "matcher": {"position_sigma_m": 0.01},
         # Readings smeared toward the reach are dropped (slam.readings.estimate_reach): the thesis
         # reading model's 4 m rows carry 20-22 % of their valid readings in the last 0.5 m, 69.5 %
-        # of them more than 10 cm off; 2.75 m rows and the physical model show no smear, so they are
-        # unchanged. Measured on thesis-2d's five multizone 4 m rows (tofslam study --seeds; cumulated
+        # of them more than 10 cm off (density ratio 2.48-2.78); 2.75 m rows (0.74-0.86) and the
+        # physical model (0.65-1.35) show no smear, so they are unchanged. Measured on thesis-2d's five multizone 4 m rows (tofslam study --seeds; cumulated
         # RMS summed): seeds 0-2 141.9 -> 117.8 cm, targets 11 -> 12 of 15; held out, seeds 3-4
         # 93.3 -> 77.4 cm, targets 2 -> 7 of 10 (6 x 4x4 400 ms 4 m: 21.0/21.9/19.4/20.0/17.6 ->
         # 11.8/21.0/16.3/15.9/10.4 cm against its 18.66 target). Not for the sparse family: a cut

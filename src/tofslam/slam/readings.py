@@ -97,8 +97,9 @@ def estimate_reach(ranges_m: np.ndarray, valid: np.ndarray, reach_cfg: float | N
     the readings of the band before it, readings are being pushed toward the reach: zone cones
     that straddle it and average what they saw. On thesis-a with the thesis reading model at 4 m
     (13 x 4x4 30 Hz, seed 0) the readings reported at 3.5-4 m were 69.5 % more than 10 cm off,
-    median -79.5 cm, against 28.5 % at 3-3.5 m; the ratio was 2.35-2.78 on every such row and
-    0.65-1.53 on every 2.75 m row and every physical-model row. Hand-written: a check of this
+    median -79.5 cm, against 28.5 % at 3-3.5 m. The ratio (seed 0) was 2.48-2.78 on the thesis
+    model's multizone 4 m rows, 2.35 at 2x2 and 1.53 at 1x1 (a 27 degree cone), against 0.74-0.86
+    on its 2.75 m rows and 0.65-1.35 on the physical model's rows. Hand-written: a check of this
     recording's own range histogram, which no library makes.
     """
     r = np.asarray(ranges_m, np.float64)[np.asarray(valid, bool)]
