@@ -51,7 +51,9 @@ class RangeFilterConfig(StrictModel):
         None, gt=0.0,
         description="width of the band below the largest reading checked for a smear toward the reach "
                     "(slam.readings.estimate_reach): when it holds more than twice the readings of the band before it, "
-                    "its readings are dropped, neither hit nor free space; null = not checked",
+                    "its readings are dropped, neither hit nor free space; null = not checked. The rule assumes readings "
+                    "thin out with range; a flight that spends most of its time 3.5-4 m from every wall would lose real "
+                    "readings to it (zoned VL53L1X modes reach about 2.5 m, so real multizone data does not get there)",
     )
     min_z_m: float = Field(-0.3, description="points lower than this relative to the drone (gravity-aligned) are floor hits, dropped")
     max_z_m: float = Field(0.3, description="points higher than this relative to the drone are ceiling hits, dropped")
