@@ -85,7 +85,7 @@ def test_bad_input_names_the_file(tmp_path):
     with pytest.raises(EvaluationError, match="window 0"):
         drift_anatomy(run, window_s=0.0)
     text = (run / "quality.csv").read_text().splitlines()
-    text[3] = text[3].replace(",40,", ",40,").split(",", 1)[0] + ",x,0,0,40,"
+    text[3] = text[3].split(",", 1)[0] + ",x,0,0,40,"
     (run / "quality.csv").write_text("\n".join(text) + "\n")
     with pytest.raises(EvaluationError, match=r"quality.csv: line 4: x, y, yaw"):
         drift_anatomy(run)

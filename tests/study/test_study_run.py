@@ -53,19 +53,21 @@ def test_tiny_study_through_the_cli(tmp_path, capsys):
     assert "ours vs thesis" in printed and ROWS[0] in printed
 
 
-FAILING_STUDY = """
-base: thesis-2d
-name: tiny
-quick_duration_s: 3.0
-rows:
-  - name: good
+GOOD_ROW = """  - name: good
     label: 8 sensors, 3x3, 220 ms, 2.75 m
     layout: "ring:8"
     mode: 3x3-33ms-long
     cycle_ms: 220.0
     max_range_m: 2.75
     thesis: {cumulated_rms_cm: 89.5, source: "section 4.2.4"}
-  - name: blind
+"""
+
+FAILING_STUDY = """
+base: thesis-2d
+name: tiny
+quick_duration_s: 3.0
+rows:
+""" + GOOD_ROW + """  - name: blind
     label: 8 sensors that see nothing beyond 5 cm
     layout: "ring:8"
     mode: 3x3-33ms-long
@@ -145,14 +147,7 @@ base: thesis-2d
 name: sweep
 quick_duration_s: 3.0
 rows:
-  - name: good
-    label: 8 sensors, 3x3, 220 ms, 2.75 m
-    layout: "ring:8"
-    mode: 3x3-33ms-long
-    cycle_ms: 220.0
-    max_range_m: 2.75
-    thesis: {cumulated_rms_cm: 89.5, source: "section 4.2.4"}
-targets: []
+""" + GOOD_ROW + """targets: []
 """
 
 

@@ -97,18 +97,15 @@ def _print_seeds(result) -> None:
     from rich.markup import escape
     from rich.table import Table
 
-    from tofslam.study.seeds import _cm
+    from tofslam.study.seeds import table_cells
 
     table = Table(title=f"{escape(result.studies[0].spec.name)} over seeds {', '.join(map(str, result.seeds))}",
                   caption="cumulated RMS in cm")
     for header in ["row", "thesis", *(f"seed {s}" for s in result.seeds), "median", "worst", "not lost", "met"]:
         table.add_column(header, justify="left" if header == "row" else "right", no_wrap=header == "row")
     for r in result.rows:
-        met = "-" if r.n_judged == 0 else f"{r.n_met}/{r.n_judged}"
         style = "yellow" if r.n_judged and r.n_met < r.n_judged else None
-        table.add_row(escape(r.name), escape(r.thesis), *(_cm(r.cumulated_m[s]) for s in result.seeds),
-                      "-" if r.median_m is None else _cm(r.median_m), "-" if r.worst_m is None else _cm(r.worst_m),
-                      f"{r.n_not_lost}/{len(result.seeds)}", met, style=style)
+        table.add_row(*(escape(c) for c in table_cells(r, result.seeds, of="/")), style=style)
     screen = Console()
     if not screen.is_terminal:
         screen = Console(width=max(screen.width, 140))

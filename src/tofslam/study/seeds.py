@@ -122,6 +122,19 @@ def _cm(v: float | None) -> str:
     return "failed" if v is None else f"{v * 100:.2f}"
 
 
+def _cm_csv(v: float | None) -> str:
+    return "" if v is None else f"{v * 100:.6g}"
+
+
+def table_cells(r: SeedRow, seeds: list[int], of: str = " of ") -> list[str]:
+    """A row's formatted cells (row, thesis, each seed, median, worst, not lost, targets met), as
+    seeds.md and the CLI's table show them; ``of`` joins counts (``3 of 5``, ``3/5``)."""
+    met = "-" if r.n_judged == 0 else f"{r.n_met}{of}{r.n_judged}"
+    return [r.name, r.thesis, *(_cm(r.cumulated_m[s]) for s in seeds),
+            "-" if r.median_m is None else _cm(r.median_m), "-" if r.worst_m is None else _cm(r.worst_m),
+            f"{r.n_not_lost}{of}{len(seeds)}", met]
+
+
 def render_markdown(result: SeedsResult) -> str:
     spec = result.studies[0].spec
     seeds = result.seeds
@@ -131,11 +144,7 @@ def render_markdown(result: SeedsResult) -> str:
     head = ["row", "thesis [cm]", *(f"seed {s}" for s in seeds), "median", "worst", "not lost", "targets met"]
     lines.append("| " + " | ".join(head) + " |")
     lines.append("|---|" + "---:|" * (len(head) - 1))
-    for r in result.rows:
-        met = "-" if r.n_judged == 0 else f"{r.n_met} of {r.n_judged}"
-        cells = [r.name, r.thesis, *(_cm(r.cumulated_m[s]) for s in seeds), _cm(r.median_m) if r.median_m is not None else "-",
-                 _cm(r.worst_m) if r.worst_m is not None else "-", f"{r.n_not_lost} of {len(seeds)}", met]
-        lines.append("| " + " | ".join(cells) + " |")
+    lines += ["| " + " | ".join(table_cells(r, seeds)) + " |" for r in result.rows]
     lines.append("")
     totals = [f"seed {s.seed}: {s.n_targets_met[0]} of {s.n_targets_met[1]}" for s in result.studies]
     lines.append(f"Rows meeting their targets: {'; '.join(totals)}.")
@@ -152,10 +161,8 @@ def render_csv(result: SeedsResult) -> str:
     w.writerow(["row", "thesis_cumulated_rms", *(f"cumulated_rms_cm_seed_{s}" for s in seeds), "median_cm", "worst_cm",
                 "seeds_not_lost", "seeds_targets_met", "seeds_judged", "seeds"])
     for r in result.rows:
-        def cell(v):
-            return "" if v is None else f"{v * 100:.6g}"
-        w.writerow([r.name, r.thesis, *(cell(r.cumulated_m[s]) for s in seeds), cell(r.median_m), cell(r.worst_m),
-                    r.n_not_lost, r.n_met, r.n_judged, len(seeds)])
+        w.writerow([r.name, r.thesis, *(_cm_csv(r.cumulated_m[s]) for s in seeds), _cm_csv(r.median_m),
+                    _cm_csv(r.worst_m), r.n_not_lost, r.n_met, r.n_judged, len(seeds)])
     return buf.getvalue()
 
 
