@@ -190,6 +190,28 @@ def test_the_state_summary_reports_roll_and_pitch_of_a_tilted_start():
     assert s["sd_tilt_x_deg"] == pytest.approx(1.0) and s["sd_vx_mps"] == pytest.approx(0.3)
 
 
+def test_the_yaw_jacobian_is_the_derivative_of_the_yaw_under_a_global_attitude_error():
+    # Tilted (roll 8 deg, pitch -5 deg) and turned (yaw 130 deg): the analytic row of the pose
+    # measurement must equal central differences of atan2(R10, R00) under R -> Exp(dtheta) R.
+    from scipy.spatial.transform import Rotation
+
+    t, gyro, acc = _stream(1.0)
+    nav = InertialNavigator(_ns(t), gyro, acc, NOISE, max_gap_s=0.1)
+    rot = Rotation.from_euler("ZYX", [130.0, -5.0, 8.0], degrees=True)
+    x, y, z, w = rot.as_quat()
+    nav.x[0:4] = [w, x, y, z]
+    H = nav._pose_jacobian()
+    R0 = rot.as_matrix()
+    eps = 1e-6
+    for k in range(3):
+        d = np.zeros(3)
+        d[k] = eps
+        yaws = [math.atan2(Rk[1, 0], Rk[0, 0]) for Rk in (Rotation.from_rotvec(s * d).as_matrix() @ R0 for s in (1, -1))]
+        assert H[2, 6 + k] == pytest.approx((yaws[0] - yaws[1]) / (2 * eps), abs=1e-6)
+    assert abs(H[2, 6]) > 0.05 and abs(H[2, 7]) > 0.05  # a tilted attitude couples roll/pitch into yaw
+    assert nav.yaw == pytest.approx(math.radians(130.0))
+
+
 def _drag_flight(mu, v_x, bias_x, duration_s=20.0):
     """A multirotor cruising at v_x along x: pitched so the thrust cancels the rotor drag, its body
     specific force is R^T (0, 0, g), and its body x component equals -mu v_body_x (+ a bias)."""

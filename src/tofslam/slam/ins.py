@@ -305,11 +305,12 @@ class InertialNavigator:
     # -- state --------------------------------------------------------------------------------
     @property
     def rotation(self) -> np.ndarray:
-        return rotation_matrices(self.x[None, 0:4])[0]
+        return _qmat(self.x[0:4])
 
     @property
     def yaw(self) -> float:
-        return float(_yaw_of(self.rotation))
+        R = _qmat(self.x[0:4])
+        return math.atan2(R[1, 0], R[0, 0])
 
     @property
     def position(self) -> np.ndarray:
@@ -402,15 +403,14 @@ class InertialNavigator:
     def _pose_jacobian(self) -> np.ndarray:
         H = np.zeros((3, 15))
         H[0, 0] = H[1, 1] = 1.0
-        # d yaw / d(global attitude error), by central differences (exactly 1 on z when level).
-        R0 = self.rotation
-        eps = 1e-6
-        for k in range(3):
-            v = np.zeros(3)
-            v[k] = eps
-            Rp = rotation_matrices(_qexp(v)[None, :])[0] @ R0
-            Rm = rotation_matrices(_qexp(-v)[None, :])[0] @ R0
-            H[2, 6 + k] = (_yaw_of(Rp) - _yaw_of(Rm)) / (2 * eps)
+        # d yaw / d(global attitude error): yaw = atan2(R10, R00) and R -> (I + [dtheta]x) R give
+        # dR10 = dz R00 - dx R20, dR00 = dy R20 - dz R10, so d yaw = dz - R20 (R00 dx + R10 dy) / (R00^2 + R10^2)
+        # (exactly 1 on z when level).
+        R = _qmat(self.x[0:4])
+        n2 = max(R[0, 0] ** 2 + R[1, 0] ** 2, 1e-12)
+        H[2, 6] = -R[2, 0] * R[0, 0] / n2
+        H[2, 7] = -R[2, 0] * R[1, 0] / n2
+        H[2, 8] = 1.0
         return H
 
     # -- rotor drag ---------------------------------------------------------------------------
