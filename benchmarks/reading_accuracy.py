@@ -1,7 +1,7 @@
 """How far is each valid zone reading from the surface along its zone axis? Checked against the world.
 
 Usage:
-    python benchmarks/reading_accuracy.py RECORDING [RECORDING ...] [--world FILE] [--bands 0,1,2,3,4,6]
+    python benchmarks/reading_accuracy.py RECORDING [RECORDING ...] [--world FILE] [--bands 0,1,2,3,4,6] [--status 1]
 
 RECORDING is a sparse recording folder (an emulation's output, or a study's sparse/ROW) with ground
 truth. Every valid reading (status 0) is put where the SLAM puts it: on its zone axis at the reported
@@ -11,7 +11,9 @@ recording), and the table gives, per band of the true (cast) range, the reported
 range: median, 10th and 90th percentile, and the share more than 10 cm off. This shows what the
 reading model does to the geometry the SLAM sees: the thesis model's cone averages (mixed walls and
 corners, means moved to the max distance) against the physical model's signal-weighted blend, its
-noise and its compression beyond the mode's reach.
+noise and its compression beyond the mode's reach. ``--status 1`` measures the sigma-fail readings
+instead, which the physical model (like the sensor) reports with their range and the SLAM takes as
+hits (``filter.sigma_fail_hits``).
 """
 
 from __future__ import annotations
@@ -24,8 +26,12 @@ from pathlib import Path
 import numpy as np
 
 
-def reading_errors(recording: Path, world_path: Path | None) -> tuple[np.ndarray, np.ndarray]:
-    """(reported range, cast range) of every valid reading with ground truth, metres (cast NaN: no surface)."""
+def reading_errors(recording: Path, world_path: Path | None, status: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """(reported range, cast range) of every reading of ``status`` (0 valid, 1 sigma fail with a
+    range) with ground truth, metres (cast NaN: no surface)."""
+    from dataclasses import fields
+
+    from tofslam.io.bag import TofPoints
     from tofslam.io.bag import open_recording
     from tofslam.slam.readings import estimate_reach, tof_rays
     from tofslam.world.world import load_world
@@ -43,7 +49,12 @@ def reading_errors(recording: Path, world_path: Path | None) -> tuple[np.ndarray
     world = load_world(world_path)
     tof = rec.tof_points()
     reach = estimate_reach(tof.ranges_m, tof.status == 0, None, None)
-    rays, _ = tof_rays(tof, rec.tf_static(), reach, 0.0, None)
+    if status not in (0, 1):
+        raise ValueError(f"status {status}: only status 0 (valid) and 1 (sigma fail) readings carry a range")
+    if status == 1:
+        keep = tof.status == 1
+        tof = TofPoints(*(getattr(tof, f.name)[keep] for f in fields(TofPoints)))
+    rays, _ = tof_rays(tof, rec.tf_static(), reach, 0.0, None, sigma_fail_hits=status == 1)
     rays = rays.take(np.flatnonzero(rays.is_hit & gt.covers(rays.stamps_ns)))
     if len(rays) == 0:
         raise ValueError(f"{recording}: no valid reading within the ground truth's time span")
@@ -62,6 +73,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("recordings", nargs="+", type=Path)
     ap.add_argument("--world", type=Path, default=None, help="world mesh or description (default: RECORDING/world.ply)")
     ap.add_argument("--bands", default="0,1,2,3,4,6", help="edges of the true-range bands, metres")
+    ap.add_argument("--status", type=int, default=0,
+                    help="readings of this status: 0 valid (default), 1 sigma fail (the physical model keeps their range)")
     args = ap.parse_args(argv)
     try:
         edges = [float(x) for x in args.bands.split(",")]
@@ -76,12 +89,13 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{'recording / true range':34s} {'readings':>8s} {'median':>8s} {'p10':>8s} {'p90':>8s} {'>10 cm':>7s}  (reported - true, cm)")
     for rec in args.recordings:
         try:
-            reported, cast = reading_errors(rec, args.world)
+            reported, cast = reading_errors(rec, args.world, args.status)
         except (ValueError, TofslamError) as exc:
             print(f"error: {exc}", file=sys.stderr)
             return 2
         ok = np.isfinite(cast)
-        print(f"{rec.name:34s} {len(cast):8d} valid readings, {100.0 * (1 - ok.mean()):.1f} % with no surface on the axis")
+        what = "valid readings" if args.status == 0 else "sigma-fail readings with a range"
+        print(f"{rec.name:34s} {len(cast):8d} {what}, {100.0 * (1 - ok.mean()):.1f} % with no surface on the axis")
         for lo, hi in pairwise(edges):
             m = ok & (cast >= lo) & (cast < hi)
             if not m.any():

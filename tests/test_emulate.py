@@ -66,10 +66,15 @@ def test_cli_writes_a_sparse_recording(dense: Path, tmp_path: Path, capsys) -> N
     assert set(np.unique(tp.status)) <= {0, 1, 2, 4, 7}
     valid = tp.status == 0
     assert valid.mean() > 0.5
-    assert np.all(tp.ranges_m[valid] <= 2.75) and np.all(np.isnan(tp.ranges_m[~valid]))
+    # Only a sigma fail (status 1) keeps the range it measured (as the sensor reports it) when that
+    # lies within the max distance.
+    sigma_fail = tp.ranges_m[tp.status == 1]
+    assert len(sigma_fail) and np.isfinite(sigma_fail).mean() > 0.5
+    ranged = valid | ((tp.status == 1) & np.isfinite(tp.ranges_m))
+    assert np.all(tp.ranges_m[ranged] <= 2.75) and np.all(np.isnan(tp.ranges_m[~ranged]))
     # The reported point lies on its zone axis at the reported range (base_link).
-    d = np.linalg.norm(tp.points_base[valid] - np.array([s.position_base for s in layout.sensors])[tp.sensor[valid]], axis=1)
-    assert np.allclose(d, tp.ranges_m[valid], atol=1e-4)
+    d = np.linalg.norm(tp.points_base[ranged] - np.array([s.position_base for s in layout.sensors])[tp.sensor[ranged]], axis=1)
+    assert np.allclose(d, tp.ranges_m[ranged], atol=1e-4)
 
 
 def test_each_zone_has_its_own_time_in_the_cycle(dense: Path, tmp_path: Path) -> None:

@@ -7,6 +7,7 @@ filter:
   max_hit_range_m: null
   cut_at_mode_reach: true
   free_space_reach_m: 1.0
+  sigma_fail_hits: true
   drop_reach_smear_m: 0.5
   min_z_m: -0.3
   max_z_m: 0.3

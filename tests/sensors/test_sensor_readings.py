@@ -141,9 +141,12 @@ def test_zone_straddling_a_near_and_a_far_wall() -> None:
     out, _ = read(step_walls(d1, d2), None, mode_dict=LENIENT)
     assert out.status[0] == 0
     assert out.ranges_m[0] == pytest.approx(blend, abs=2e-3)
-    # With the ULD's default 90 mm sigma limit the spread of the two targets fails the reading.
+    # With the ULD's default 90 mm sigma limit the spread of the two targets fails the reading; like
+    # the sensor, the reading still reports its range (the blend, with the mode's noise) on the axis.
     out, _ = read(step_walls(d1, d2), "1x1-140ms-long")
-    assert out.status[0] == 1 and np.isnan(out.ranges_m[0])
+    assert out.status[0] == 1
+    assert out.ranges_m[0] == pytest.approx(blend, abs=2e-3)
+    assert out.points_base[0] == pytest.approx([out.ranges_m[0], 0.0, 0.0], abs=1e-5)
 
 
 def test_status_codes() -> None:

@@ -120,6 +120,23 @@ def test_no_target_reading_becomes_free_ray_along_its_zone_axis():
     np.testing.assert_allclose(rays.ends_base[2], np.array([0.05, 0, 0]) + 2.5 * axis, atol=1e-5)
 
 
+def test_sigma_fail_readings_with_a_range_are_hits_only_when_asked():
+    # Along +x: a valid reading at 1.0 m, a sigma-fail (status 1) one that reports 1.5 m, a
+    # sigma-fail one without a range and a signal-fail (status 2) one.
+    tf = {"tof_00": StaticTransform("base_link", "tof_00", np.zeros(3), np.array([1.0, 0, 0, 0]))}
+    r = np.array([1.0, 1.5, np.nan, np.nan], np.float32)
+    pts = np.column_stack([r, np.zeros(4), np.zeros(4)]).astype(np.float32)
+    tof = TofPoints(np.arange(4, dtype=np.int64), np.arange(4, dtype=np.int64), pts, r, np.zeros(4, np.uint16),
+                    np.zeros(4, np.uint8), np.array([0, 1, 1, 2], np.uint8))
+    reach = estimate_reach(tof.ranges_m, tof.status == 0, 0.8, 4.0)
+    off, _ = tof_rays(tof, tf, reach, 0.05)
+    assert off.is_hit.tolist() == [True, False, False, False]
+    np.testing.assert_allclose(off.ends_base[1], [0.8, 0.0, 0.0], atol=1e-6)  # free space to the no-target reach
+    on, _ = tof_rays(tof, tf, reach, 0.05, sigma_fail_hits=True)
+    assert on.is_hit.tolist() == [True, True, False, False]
+    np.testing.assert_allclose(on.ends_base[1], [1.5, 0.0, 0.0], atol=1e-6)  # a hit at its reported range
+
+
 def test_readings_beyond_a_sensors_mode_reach_are_no_target_for_that_sensor_only():
     # Two sensors looking along +x, each with a reading at 1.0 m and one at 2.6 m; sensor 0's
     # mode reaches 2.5 m (beyond it the VL53L1X compresses ranges), sensor 1 has no limit.

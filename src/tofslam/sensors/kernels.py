@@ -7,7 +7,10 @@ from each sensor (a fine regular sampling of each zone). Everything here works o
 the Python side builds them.
 
 Status codes follow the VL53L1X ULD: 0 valid, 1 sigma fail, 2 signal fail, 4 out of bounds,
-7 wraparound. A reading with a non-zero status has NaN range and point.
+7 wraparound. A reading with a non-zero status has NaN range and point, but for status 1: like
+the sensor (whose ULD reports a distance with every status), a sigma-fail reading keeps the range
+it measured, the blend of the zone's spread returns, and its point on the zone axis (when within
+the max distance).
 """
 
 from __future__ import annotations
@@ -115,16 +118,15 @@ def _finish_physical(sum_w, sum_wr, sum_wr2, sum_omega, params, noise, max_range
         else:
             sigma_noise = params[P_NOISE_C] / math.sqrt(signal * params[P_BUDGET_MS])
             sigma = math.sqrt(sigma_noise * sigma_noise + spread2)
+            bias = 0.0
+            if signal < params[P_S_REACH]:
+                bias = -params[P_BIAS_B] * (params[P_S_REACH] / signal - 1.0) * blend
+            rng_val = blend + bias + sigma_noise * noise
             if sigma > params[P_SIGMA_LIMIT]:
                 status = STATUS_SIGMA_FAIL
-            else:
-                bias = 0.0
-                if signal < params[P_S_REACH]:
-                    bias = -params[P_BIAS_B] * (params[P_S_REACH] / signal - 1.0) * blend
-                rng_val = blend + bias + sigma_noise * noise
-                if rng_val > max_range_m or rng_val <= 0.0:
-                    status = STATUS_OUT_OF_BOUNDS
-    if status != STATUS_VALID:
+            elif rng_val > max_range_m or rng_val <= 0.0:
+                status = STATUS_OUT_OF_BOUNDS
+    if status != STATUS_VALID and not (status == STATUS_SIGMA_FAIL and 0.0 < rng_val <= max_range_m):
         out_pt[r, 0] = np.nan
         out_pt[r, 1] = np.nan
         out_pt[r, 2] = np.nan

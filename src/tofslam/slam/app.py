@@ -301,7 +301,10 @@ def _run_sparse(inp: _Inputs, config, report: InputReport, progress: Progress | 
             report.lines.append(f"valid readings at or beyond the mode's reach ({text}, layout.yaml) count as no target")
         else:
             report.lines.append("no usable layout.yaml beside the recording: readings beyond the modes' reach are kept as hits")
-    rays, missing = tof_rays(tof, tf, reach, cfg.filter.min_range_m, sensor_limits)
+    if cfg.filter.sigma_fail_hits:
+        n_sf = int(np.sum((tof.status == 1) & np.isfinite(tof.ranges_m)))
+        report.lines.append(f"{n_sf} readings of status 1 (sigma fail) with a range are hits (filter.sigma_fail_hits)")
+    rays, missing = tof_rays(tof, tf, reach, cfg.filter.min_range_m, sensor_limits, cfg.filter.sigma_fail_hits)
     if missing:
         report.warn(f"no tf_static frame tof_NN for sensors {missing}: their mount point is taken as base_link's origin")
     n_hits = int(rays.is_hit.sum())

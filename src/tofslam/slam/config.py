@@ -47,6 +47,15 @@ class RangeFilterConfig(StrictModel):
                     "(studies thesis-2d and thesis-2d-physical, 33 sparse rows): 1.0 m tracked 8 of 16 physical-model "
                     "rows against 0 at the reach (2 at 1.5 m, 6 at 0.5 m) and kept the thesis-model rows as they were",
     )
+    sigma_fail_hits: bool = Field(
+        True,
+        description="readings of status 1 (sigma fail) that carry a range are hits. A VL53L1X reports the range of a "
+                    "zone whose returns spread beyond its sigma limit (a wall's edge, an oblique wall across a wide cone): "
+                    "the signal-weighted blend, which the thesis's reading model uses for every zone. Off, they count as "
+                    "no target (free space to free_space_reach_m). Measured on thesis-2d-physical (48 % of 1x1 readings, "
+                    "cumulated RMS summed over 16 rows, capped at 3 m): seeds 0-2 2192 -> 1116 cm, lost 4 -> 2; held-out "
+                    "seeds 3-4 1878 -> 1055 cm, lost 4 -> 1; 13 x 1x1 tracked at 4 of 5 seeds (lost at all 5 before)",
+    )
     drop_reach_smear_m: float | None = Field(
         None, gt=0.0,
         description="width of the band below the largest reading checked for a smear toward the reach "

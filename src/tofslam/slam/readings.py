@@ -151,12 +151,16 @@ def sensor_mounts(tf_static: dict, sensors: np.ndarray) -> tuple[dict[int, np.nd
     return origins, axes, missing
 
 
+STATUS_SIGMA_FAIL = 1
+"""VL53L1X range status 1: the zone's returns spread beyond the sigma limit; the range is still reported."""
+
 _CHUNK = 65536
 """Readings converted to rays per pass (bounds the temporaries of :func:`tof_rays`)."""
 
 
 def tof_rays(tof, tf_static: dict, reach: ReachEstimate, min_range_m: float,
-             sensor_max_hit_m: dict[int, float] | None = None) -> tuple[RangeRays, list[int]]:
+             sensor_max_hit_m: dict[int, float] | None = None,
+             sigma_fail_hits: bool = False) -> tuple[RangeRays, list[int]]:
     """Rays of every zone reading of a sparse recording.
 
     Args:
@@ -166,6 +170,8 @@ def tof_rays(tof, tf_static: dict, reach: ReachEstimate, min_range_m: float,
         min_range_m: valid readings closer than this are dropped.
         sensor_max_hit_m: per sensor index, valid readings at or beyond this count as no target
             too (the mode's reach, :func:`mode_reaches`); sensors not listed use ``reach`` alone.
+        sigma_fail_hits: readings of status 1 (sigma fail) that carry a range are hits like valid
+            ones (a VL53L1X reports the range of a zone whose returns spread: their blend).
 
     Returns:
         (rays, sensors without a tf_static frame).
@@ -192,7 +198,8 @@ def tof_rays(tof, tf_static: dict, reach: ReachEstimate, min_range_m: float,
         rng = tof.ranges_m[c].astype(np.float64)
         vec = pts - origin_of[sensor[c]]
         norm = np.linalg.norm(vec, axis=1)
-        ok = (tof.status[c] == 0) & np.isfinite(rng) & np.all(np.isfinite(pts), axis=1) & (norm > 1e-6)
+        status = tof.status[c]
+        ok = ((status == 0) | ((status == STATUS_SIGMA_FAIL) & sigma_fail_hits)) & np.isfinite(rng) & np.all(np.isfinite(pts), axis=1) & (norm > 1e-6)
         return ok, vec, norm
 
     # Mean axis per (sensor, zone) from valid readings.
