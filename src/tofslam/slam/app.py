@@ -29,7 +29,15 @@ from tofslam.slam.config import SlamConfig, load_user_config, resolve_config
 from tofslam.slam.diagnostics import InputReport, analyse_imu, analyse_tof
 from tofslam.slam.imu import rest_gyro_bias, run_attitude_filter
 from tofslam.slam.ins import STATE_COLUMNS, InertialNavigator, InsNoise
-from tofslam.slam.readings import RangeRays, dense_cloud_rays, estimate_reach, iter_cycles, mode_reaches, tof_rays
+from tofslam.slam.readings import (
+    STATUS_SIGMA_FAIL,
+    RangeRays,
+    dense_cloud_rays,
+    estimate_reach,
+    iter_cycles,
+    mode_reaches,
+    tof_rays,
+)
 from tofslam.slam.slam2d import Slam2D, SlamOutput
 
 Progress = Callable[[float], None]
@@ -302,7 +310,7 @@ def _run_sparse(inp: _Inputs, config, report: InputReport, progress: Progress | 
         else:
             report.lines.append("no usable layout.yaml beside the recording: readings beyond the modes' reach are kept as hits")
     if cfg.filter.sigma_fail_hits:
-        n_sf = int(np.sum((tof.status == 1) & np.isfinite(tof.ranges_m)))
+        n_sf = int(np.sum((tof.status == STATUS_SIGMA_FAIL) & np.isfinite(tof.ranges_m)))
         report.lines.append(f"{n_sf} readings of status 1 (sigma fail) with a range are hits (filter.sigma_fail_hits)")
     rays, missing = tof_rays(tof, tf, reach, cfg.filter.min_range_m, sensor_limits, cfg.filter.sigma_fail_hits)
     if missing:

@@ -16,7 +16,8 @@ With ``spare_hits`` (the default through ``grid.no_target_spares_hits``) that fr
 lowers a cell that has a hit, whichever comes first: a no-target ray stops at a cell that ever had
 a hit, and a cell's first hit takes back what no-target rays carved into it before. Hand-written,
 because the failure it fixes is particular to multizone ToF: a zone that fails (mostly status 1,
-mixed returns at an edge) carved free space through walls not yet mapped, later hits landed on
+mixed returns at an edge, which are hits now that ``filter.sigma_fail_hits`` takes their range;
+status 2 still) carved free space through walls not yet mapped, later hits landed on
 the carved cells, and walls came out behind their place, so every displacement came out short.
 
 Ray traversal is the exact grid walk of Amanatides & Woo (1987), written in numba because no

@@ -2,7 +2,9 @@
 
 Every zone reading (sparse) or LIDAR ray (dense) becomes a ray from its sensor's mount point:
 a *hit* ends at the reported point; a reading with no valid target (status non-zero, no return,
-or at/beyond the reach) becomes a *free-space* ray along its axis to the reach, never a hit.
+or at/beyond the reach) becomes a *free-space* ray along its axis to the reach, never a hit. The
+exception is a sigma fail (status 1) that reports a range: the zone saw targets whose returns
+spread, and with ``sigma_fail_hits`` it is a hit at that range like a valid reading.
 
 Zone axes for no-target readings come from the valid readings of the same zone (mean direction
 from the sensor origin), so any ROI layout works without knowing it; a zone that never reported
@@ -199,7 +201,8 @@ def tof_rays(tof, tf_static: dict, reach: ReachEstimate, min_range_m: float,
         vec = pts - origin_of[sensor[c]]
         norm = np.linalg.norm(vec, axis=1)
         status = tof.status[c]
-        ok = ((status == 0) | ((status == STATUS_SIGMA_FAIL) & sigma_fail_hits)) & np.isfinite(rng) & np.all(np.isfinite(pts), axis=1) & (norm > 1e-6)
+        ranged = (status == 0) | ((status == STATUS_SIGMA_FAIL) & sigma_fail_hits)
+        ok = ranged & np.isfinite(rng) & np.all(np.isfinite(pts), axis=1) & (norm > 1e-6)
         return ok, vec, norm
 
     # Mean axis per (sensor, zone) from valid readings.
