@@ -90,6 +90,11 @@ class PoseGraph:
         self.n_searches = 0
         self.n_optimizations = 0
         self._nodes: list[Node] = []
+        # Each node's factors to its submaps and to the node before it depend only on poses that
+        # never change once made (local poses, submap origins): built once, reused by every
+        # optimization (the graph is rebuilt 20-odd times a flight).
+        self._intra_factors: dict[int, tuple[tuple[int, ...], list]] = {}
+        self._odometry_factors: dict[tuple[int, int], object] = {}
         self._submaps: list[Submap] = []
         self._viewpoint_cache: dict[int, tuple[tuple[int, int], np.ndarray]] = {}
 
@@ -403,22 +408,29 @@ class PoseGraph:
         s_i = pg.intra_translation_sigma_m
         r_i = math.radians(pg.intra_rotation_sigma_deg)
         for n in nodes:
-            cov = np.diag([s_i**2, s_i**2, r_i**2])
-            if n.degenerate:
-                d = rot2(-n.pose_local[2]) @ n.degenerate_dir
-                cov[:2, :2] += (pg.degenerate_sigma_m**2 - s_i**2) * np.outer(d, d)
-            noise = gtsam.noiseModel.Gaussian.Covariance(cov)
-            for k in n.submaps:
-                sm = self._submaps[k]
-                rel = compose(inverse(sm.origin_pose), n.pose_local)
-                graph.add(gtsam.BetweenFactorPose2(_S(k), _X(n.index), _p2(rel), noise))
+            cached = self._intra_factors.get(n.index)
+            if cached is None or cached[0] != tuple(n.submaps):
+                cov = np.diag([s_i**2, s_i**2, r_i**2])
+                if n.degenerate:
+                    d = rot2(-n.pose_local[2]) @ n.degenerate_dir
+                    cov[:2, :2] += (pg.degenerate_sigma_m**2 - s_i**2) * np.outer(d, d)
+                noise = gtsam.noiseModel.Gaussian.Covariance(cov)
+                factors = [gtsam.BetweenFactorPose2(_S(k), _X(n.index),
+                                                    _p2(compose(inverse(self._submaps[k].origin_pose), n.pose_local)), noise)
+                           for k in n.submaps]
+                cached = self._intra_factors[n.index] = (tuple(n.submaps), factors)
+            for f in cached[1]:
+                graph.add(f)
         odo = gtsam.noiseModel.Diagonal.Sigmas(
             np.array([pg.odometry_translation_sigma_m, pg.odometry_translation_sigma_m,
                       math.radians(pg.odometry_rotation_sigma_deg)])
         )
         for a, b in zip(nodes[:-1], nodes[1:]):
-            rel = compose(inverse(a.pose_local), b.pose_local)
-            graph.add(gtsam.BetweenFactorPose2(_X(a.index), _X(b.index), _p2(rel), odo))
+            f = self._odometry_factors.get((a.index, b.index))
+            if f is None:
+                rel = compose(inverse(a.pose_local), b.pose_local)
+                f = self._odometry_factors[(a.index, b.index)] = gtsam.BetweenFactorPose2(_X(a.index), _X(b.index), _p2(rel), odo)
+            graph.add(f)
         lc = cfg.loop_closure
         base = gtsam.noiseModel.Diagonal.Sigmas(
             np.array([lc.translation_sigma_m, lc.translation_sigma_m, math.radians(lc.rotation_sigma_deg)])
