@@ -357,7 +357,7 @@ class LocalTrajectoryBuilder:
         self.track = track
         self.ins = track if isinstance(track, InertialNavigator) else None
         self.zones_per_side = zones_per_side
-        self._last_zone_hit: dict[int, tuple[int, np.ndarray]] = {}
+        self._last_zone_hit: dict[int, tuple[int, float, float]] = {}  # zone key -> (stamp, x, y), local frame
         self.submaps: list[Submap] = []
         self.active: list[Submap] = []
         self.nodes: list[Node] = []
@@ -424,19 +424,22 @@ class LocalTrajectoryBuilder:
         last = np.ones(len(keys), bool)
         last[:-1] = keys[1:] != keys[:-1]
         a, b = [], []
-        for i in order[first]:
-            k = int(sc.hit_keys[i])
+        # Plain floats: a loop over the zones of every scan, where numpy scalars cost more than the work.
+        lx, ly = local[:, 0].tolist(), local[:, 1].tolist()
+        stamps, hit_keys = sc.hit_stamps_ns.tolist(), sc.hit_keys.tolist()
+        for i in order[first].tolist():
+            k = hit_keys[i]
             prev = self._last_zone_hit.get(k)
             if k < 0 or prev is None:
                 continue
-            if (sc.hit_stamps_ns[i] - prev[0]) * 1e-9 <= sf.max_link_time_s and \
-                    float(np.hypot(*(local[i] - prev[1]))) <= sf.max_link_distance_m:
-                a.append(prev[1])
-                b.append(local[i])
-        for i in order[last]:
-            k = int(sc.hit_keys[i])
+            if (stamps[i] - prev[0]) * 1e-9 <= sf.max_link_time_s and \
+                    math.hypot(lx[i] - prev[1], ly[i] - prev[2]) <= sf.max_link_distance_m:
+                a.append((prev[1], prev[2]))
+                b.append((lx[i], ly[i]))
+        for i in order[last].tolist():
+            k = hit_keys[i]
             if k >= 0:
-                self._last_zone_hit[k] = (int(sc.hit_stamps_ns[i]), local[i])
+                self._last_zone_hit[k] = (stamps[i], lx[i], ly[i])
         if a:
             pts = segment_samples(np.asarray(a), np.asarray(b), self.cfg.grid.resolution_m)
             inv = inverse(node.pose_local)
