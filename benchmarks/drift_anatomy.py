@@ -23,8 +23,8 @@ from pathlib import Path
 
 import numpy as np
 
-from tofslam.errors import EvaluationError, TofslamError
-from tofslam.evaluate.app import run_folders
+from tofslam.errors import EvaluationError
+from tofslam.evaluate.app import analysed_runs, run_folders
 from tofslam.evaluate.drift import DriftAnatomy, drift_anatomy
 
 
@@ -80,12 +80,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     done = 0
-    for run in runs:
-        try:
-            a = drift_anatomy(run, args.window, args.top)
-        except TofslamError as exc:
-            print(f"{run.name}: skipped: {exc}")
-            continue
+    for run, a in analysed_runs(runs, lambda r: drift_anatomy(r, args.window, args.top)):
         done += 1
         print(f"{run.name}: local error at the end {np.linalg.norm(a.error_xy[-1]) * 100:.1f} cm, "
               f"final {np.linalg.norm(a.final_error_xy[-1]) * 100:.1f} cm")

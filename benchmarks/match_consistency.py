@@ -18,8 +18,8 @@ import argparse
 import sys
 from pathlib import Path
 
-from tofslam.errors import EvaluationError, TofslamError
-from tofslam.evaluate.app import run_folders
+from tofslam.errors import EvaluationError
+from tofslam.evaluate.app import analysed_runs, run_folders
 from tofslam.evaluate.consistency import Consistency, match_consistency
 
 
@@ -42,12 +42,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     done = 0
-    for run in runs:
-        try:
-            rep = match_consistency(run, args.window)
-        except TofslamError as exc:
-            print(f"{run.name}: skipped: {exc}")
-            continue
+    for run, rep in analysed_runs(runs, lambda r: match_consistency(r, args.window)):
         done += 1
         print(f"{run.name}\n  {'':10s} {'group':24s} {'nodes':>5s}  {'NEES':>7s} {'median':>7s}  "
               f"{'err cm':>6s} {'sd cm':>6s}  {'yawNEES':>7s}")

@@ -25,7 +25,7 @@ import numpy as np
 from pydantic import Field
 
 from tofslam.config import StrictModel, atomic_write_text
-from tofslam.errors import EvaluationError
+from tofslam.errors import EvaluationError, TofslamError
 from tofslam.evaluate.ground_truth import load_ground_truth, pair_with_ground_truth
 from tofslam.evaluate.health import HealthConfig, TrackingHealth, tracking_health
 from tofslam.evaluate.standard import StandardMetrics, standard_metrics
@@ -494,6 +494,18 @@ def run_folders(paths: list[Path]) -> list[Path]:
             raise EvaluationError(f"{d}: not a folder (expected a run folder or a study folder)")
         out += sorted(p for p in (d / "runs").iterdir() if p.is_dir()) if (d / "runs").is_dir() else [d]
     return out
+
+
+def analysed_runs(runs: list[Path], analyse):
+    """Yield ``(run, analyse(run))`` for each run folder, in order; a run that ``analyse`` refuses
+    (a :class:`~tofslam.errors.TofslamError`: missing files, no ground truth) is printed as skipped."""
+    for run in runs:
+        try:
+            result = analyse(run)
+        except TofslamError as exc:
+            print(f"{run.name}: skipped: {exc}")
+            continue
+        yield run, result
 
 
 def load_metrics(run_dir: Path) -> dict:

@@ -29,15 +29,8 @@ from tofslam.slam.config import SlamConfig, load_user_config, resolve_config
 from tofslam.slam.diagnostics import InputReport, analyse_imu, analyse_tof
 from tofslam.slam.imu import rest_gyro_bias, run_attitude_filter
 from tofslam.slam.ins import STATE_COLUMNS, InertialNavigator, InsNoise
-from tofslam.slam.readings import (
-    STATUS_SIGMA_FAIL,
-    RangeRays,
-    dense_cloud_rays,
-    estimate_reach,
-    iter_cycles,
-    mode_reaches,
-    tof_rays,
-)
+from tofslam.sensors.kernels import STATUS_SIGMA_FAIL
+from tofslam.slam.readings import RangeRays, dense_cloud_rays, estimate_reach, iter_cycles, mode_reaches, tof_rays
 from tofslam.slam.slam2d import Slam2D, SlamOutput
 
 Progress = Callable[[float], None]

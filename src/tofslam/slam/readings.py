@@ -19,6 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from tofslam.errors import SlamError
+from tofslam.sensors.kernels import STATUS_SIGMA_FAIL
 
 
 @dataclass(frozen=True)
@@ -152,9 +153,6 @@ def sensor_mounts(tf_static: dict, sensors: np.ndarray) -> tuple[dict[int, np.nd
         axes[int(s)] = rotmat_from_wxyz(tf.quat_wxyz)[:, 0]
     return origins, axes, missing
 
-
-STATUS_SIGMA_FAIL = 1
-"""VL53L1X range status 1: the zone's returns spread beyond the sigma limit; the range is still reported."""
 
 _CHUNK = 65536
 """Readings converted to rays per pass (bounds the temporaries of :func:`tof_rays`)."""
