@@ -10,6 +10,11 @@ imu_bias.csv (the biases in the IMU readings). Prints, per quantity, the RMS err
 of nodes where the error exceeds three of the filter's own sigmas (about 0.3 % for a consistent
 filter; a large share means the filter was overconfident), and plots estimate against truth.
 Speed, roll and pitch do not depend on the map frame's heading, so no alignment is needed.
+
+With the biases known, it also checks the run log's heading diagnostic: the rate at which the
+pose graph turned the local trajectory (tofslam.slam.diagnostics.heading_drift, from matches.csv's
+local yaw and quality.csv's optimized one) against the z-gyro bias the navigator missed (truth
+minus its estimate, averaged over the flight); the first should be minus the second.
 """
 
 from __future__ import annotations
@@ -41,6 +46,24 @@ def _read_bias(path: Path) -> tuple[int, np.ndarray]:
     t0 = int(lines[0].split(":")[1].split()[0])
     data = np.loadtxt(lines[2:], delimiter=",", ndmin=2)
     return t0, data
+
+
+def _heading_rate(run: Path, q: dict[str, np.ndarray]) -> float | None:
+    """The fitted rate (rad/s) of optimized minus local yaw over the matched nodes, or None."""
+    from tofslam.slam.diagnostics import heading_drift
+
+    path = run / "matches.csv"
+    if not path.is_file():
+        return None
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        return None
+    t = np.array([float(r["t"]) for r in rows])
+    local = np.array([float(r["local_yaw"]) for r in rows])
+    optimized = np.interp(t, q["t"], np.unwrap(q["yaw"]))
+    drift = heading_drift(np.round(t * 1e9).astype(np.int64), local, optimized)
+    return None if drift is None else drift.rate_rad_s
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -88,6 +111,11 @@ def main(argv: list[str] | None = None) -> int:
             truth = np.interp(stamps, tb, bias[:, 1 + k])
             col = f"{name}_{axis}_{unit}"
             rows.append((f"{name} {axis} {unit.replace('_', '/')}", q[col], truth, q[f"sd_{col}"]))
+        rate = _heading_rate(run, q)
+        if rate is not None:
+            missed = float(np.mean(np.interp(stamps, tb, bias[:, 3]) - q["gyro_bias_z_rad_s"]))
+            print(f"heading correction: {-rate:+.5f} rad/s (minus the fitted rate); z-gyro bias missed "
+                  f"(truth - estimate, mean): {missed:+.5f} rad/s")
     else:
         print(f"(no {bias_file.name} beside the recording: biases not checked)")
     print(f"{'quantity':<22} {'RMS error':>12} {'mean sigma':>12} {'> 3 sigma':>10}")

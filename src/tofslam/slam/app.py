@@ -26,7 +26,7 @@ from tofslam.errors import SlamError, TofslamError
 from tofslam.geometry import Trajectory
 from tofslam.io.tum import format_stamp_s
 from tofslam.slam.config import SlamConfig, load_user_config, resolve_config
-from tofslam.slam.diagnostics import InputReport, analyse_imu, analyse_tof
+from tofslam.slam.diagnostics import InputReport, analyse_imu, analyse_tof, heading_drift
 from tofslam.slam.imu import rest_gyro_bias, run_attitude_filter
 from tofslam.slam.ins import STATE_COLUMNS, InertialNavigator, InsNoise
 from tofslam.sensors.kernels import STATUS_SIGMA_FAIL
@@ -548,6 +548,7 @@ def run_slam(
                         f"low-quality stretch or a map conflict, not yet tied back to the earlier map), degenerate "
                         f"(corridor-like): {deg * 100:.1f} %; {conflicts} nodes in conflict with an older submap; "
                         f"{open_drift} nodes far along open directions since the last anchor ('open_drift')")
+    _report_heading(out, report)
     report.lines.extend(_low_quality_stretches(out, t0))
     rtf = span / proc_s if proc_s > 0 else float("inf")
     report.lines.append(f"processed {span:.1f} s of data in {proc_s:.2f} s ({rtf:.1f}x real time; reading {read_s:.2f} s)")
@@ -555,6 +556,29 @@ def run_slam(
     if out_dir is None:
         return result
     return _write_run(result, inp, Path(out_dir), force, evaluate_ground_truth)
+
+
+def _report_heading(out: SlamOutput, report: InputReport) -> None:
+    """Log the heading the loop closures had to correct, against the navigator's z-gyro-bias sigma."""
+    nodes = out.nodes
+    drift = heading_drift(np.array([n.stamp_ns for n in nodes], np.int64), np.array([n.pose_local[2] for n in nodes]),
+                          out.poses_xy_yaw[:, 2])
+    if drift is None:
+        return
+    report.values.update(heading_drift_deg_s=math.degrees(drift.rate_rad_s), heading_correction_deg=math.degrees(drift.net_rad))
+    line = (f"heading: the pose graph turned the local trajectory by {math.degrees(drift.net_rad):+.1f} deg over "
+            f"{drift.span_s:.0f} s ({math.degrees(drift.rate_rad_s):+.4f} deg/s fitted)")
+    nav = nodes[-1].navigator
+    if nav is None:
+        report.lines.append(line)
+        return
+    sd = float(nav[STATE_COLUMNS.index("sd_gyro_bias_z_rad_s")])
+    ratio = abs(drift.rate_rad_s) / sd if sd > 0 else float("inf")
+    report.lines.append(line + f"; as a z-gyro bias the navigator missed, {ratio:.1f} times its stated sigma ({sd:.2g} rad/s)")
+    if ratio > 3.0:
+        report.warn(f"the local heading drifted at {math.degrees(drift.rate_rad_s):+.4f} deg/s against the loop closures, "
+                    f"{ratio:.0f} sigma of the navigator's z-gyro bias: its bias estimate was off, and the local maps "
+                    "turned with it until loop closures turned them back")
 
 
 def _write_run(result: SlamResult, inp: _Inputs, out_dir: Path, force: bool, evaluate_ground_truth: bool) -> SlamResult:

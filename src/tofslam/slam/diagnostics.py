@@ -90,3 +90,31 @@ def analyse_tof(tof, t0: int, t_end: int, report: InputReport) -> None:
     t_rel = (tof.stamps_ns - tof.header_stamps_ns) * 1e-9
     if len(t_rel):
         report.lines.append(f"  zone time offsets t: {t_rel.min() * 1e3:.1f} .. {t_rel.max() * 1e3:.1f} ms from the header stamp")
+
+
+@dataclass(frozen=True)
+class HeadingDrift:
+    """How far the pose graph turned the local trajectory's heading, and how steadily.
+
+    Attributes:
+        rate_rad_s: least-squares slope of (optimized - local) yaw over time. A z-gyro bias the
+            navigator left unresolved turns the local frame at minus that bias (the local heading
+            integrates gyro - estimated bias), so the loop closures turn it back at this rate.
+        net_rad: the correction at the last node minus the one at the first.
+        span_s: time from the first node to the last.
+    """
+
+    rate_rad_s: float
+    net_rad: float
+    span_s: float
+
+
+def heading_drift(stamps_ns: np.ndarray, local_yaw: np.ndarray, optimized_yaw: np.ndarray) -> HeadingDrift | None:
+    """The heading correction's trend over the nodes (None with fewer than three nodes or no time span)."""
+    t = (np.asarray(stamps_ns, np.int64) - int(stamps_ns[0])) * 1e-9 if len(stamps_ns) else np.zeros(0)
+    if len(t) < 3 or t[-1] <= 0:
+        return None
+    d = np.unwrap(np.asarray(optimized_yaw, np.float64) - np.asarray(local_yaw, np.float64))
+    tc = t - t.mean()
+    rate = float(tc @ (d - d.mean()) / (tc @ tc))
+    return HeadingDrift(rate, float(d[-1] - d[0]), float(t[-1]))
