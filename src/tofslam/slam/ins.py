@@ -45,7 +45,7 @@ import numba as nb
 import numpy as np
 
 from tofslam.geometry import ypr_from_wxyz
-from tofslam.slam.imu import GRAVITY_MPS2, _qexp, _qmul, remove_heading, rotation_matrices
+from tofslam.slam.imu import GRAVITY_MPS2, _qexp, _qmul, remove_heading
 
 
 @dataclass(frozen=True)
@@ -230,6 +230,49 @@ def _yaw_of(R: np.ndarray) -> np.ndarray:
     return np.arctan2(R[..., 1, 0], R[..., 0, 0])
 
 
+@nb.njit(cache=True)
+def _blend_states(t, t_s, hist, last, t_cur, x_cur):
+    """(N, 3, 3) rotations and (N, 3) positions at times ``t`` (s) from the stored states
+    ``hist[:last + 1]`` at ``t_s`` and the current state ``x_cur`` at ``t_cur`` (past the last
+    sample): each a linear blend of the bracketing states, the quaternion renormalised (sign
+    aligned first). One compiled loop: the numpy version spent 0.1 ms a call in small array ops,
+    twice per scan."""
+    n = len(t)
+    R = np.empty((n, 3, 3))
+    p = np.empty((n, 3))
+    ts = t_s[: last + 1]
+    for i in range(n):
+        idx = min(max(np.searchsorted(ts, t[i]), 1), last + 1)
+        tail = idx > last
+        nxt = min(idx, last)
+        t0 = ts[idx - 1]
+        x0 = hist[idx - 1]
+        if tail:
+            t1 = t_cur
+            x1 = x_cur
+        else:
+            t1 = ts[nxt]
+            x1 = hist[nxt]
+        w = (t[i] - t0) / max(t1 - t0, 1e-12)
+        w = min(max(w, 0.0), 1.0)
+        dot = 0.0
+        for k in range(4):
+            dot += x0[k] * x1[k]
+        sgn = 1.0 if dot > 0 else (-1.0 if dot < 0 else 0.0)
+        q = np.empty(4)
+        nq = 0.0
+        for k in range(4):
+            q[k] = x0[k] * (1.0 - w) + x1[k] * w * sgn
+            nq += q[k] * q[k]
+        nq = math.sqrt(nq)
+        for k in range(4):
+            q[k] /= nq
+        R[i] = _qmat(q)
+        for k in range(3):
+            p[i, k] = x0[4 + k] * (1.0 - w) + x1[4 + k] * w
+    return R, p
+
+
 class InertialNavigator:
     """Error-state Kalman filter over one IMU stream (see module docstring).
 
@@ -343,20 +386,7 @@ class InertialNavigator:
         Stamps past the last stored sample use the current state's time as the upper bracket.
         """
         t = (np.asarray(stamps_ns, np.int64) - self._t0).astype(np.float64) * 1e-9
-        last = self.k_next - 1
-        ts = self.t_s[: last + 1]  # a view: no copy of the history per call
-        idx = np.clip(np.searchsorted(ts, t), 1, last + 1)
-        tail = idx > last  # between the last stored sample and the current state
-        nxt = np.minimum(idx, last)
-        t0, x0 = ts[idx - 1], self.hist[idx - 1]
-        t1 = np.where(tail, self.t, ts[nxt])
-        x1 = self.hist[nxt]
-        x1[tail] = self.x
-        w = np.clip((t - t0) / np.maximum(t1 - t0, 1e-12), 0.0, 1.0)[:, None]
-        q = x0[:, 0:4] * (1.0 - w) + x1[:, 0:4] * w * np.sign(np.sum(x0[:, 0:4] * x1[:, 0:4], axis=1))[:, None]
-        q /= np.linalg.norm(q, axis=1, keepdims=True)
-        p = x0[:, 4:7] * (1.0 - w) + x1[:, 4:7] * w
-        return rotation_matrices(q), p
+        return _blend_states(t, self.t_s, self.hist, self.k_next - 1, self.t, self.x)
 
     def tilt_at(self, stamps_ns: np.ndarray) -> np.ndarray:
         """(N, 3, 3) roll/pitch rotations (R = Rz(yaw) @ tilt) at ``stamps_ns`` (propagates if needed)."""
