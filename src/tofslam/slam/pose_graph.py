@@ -29,6 +29,7 @@ import math
 from dataclasses import dataclass
 
 import gtsam
+import numba as nb
 import numpy as np
 
 from tofslam.slam.branch_and_bound import PrecomputedGrids, branch_and_bound_match
@@ -43,6 +44,20 @@ CONFLICT_MARGIN_CELLS = 1
 
 CONFLICT_MIN_HITS = 5
 """A node's map conflict is judged only when older submaps observed at least this many of its hits."""
+
+
+@nb.njit(cache=True)
+def _min_sq_distance(points: np.ndarray, x: float, y: float) -> float:
+    """Smallest squared distance from (x, y) to the (M, 2) ``points`` (inf when empty). Compiled:
+    it runs for every node/submap pair, where numpy's per-call overhead was most of the cost."""
+    best = np.inf
+    for i in range(points.shape[0]):
+        dx = points[i, 0] - x
+        dy = points[i, 1] - y
+        d = dx * dx + dy * dy
+        if d < best:
+            best = d
+    return best
 
 
 def _X(i: int) -> int:
@@ -148,8 +163,8 @@ class PoseGraph:
         # Distance to the submap's nearest viewpoint, not to its centre: a zone reading depends on
         # where it was seen from (the cone's footprint on a corner or an oblique wall), so a scan
         # matched against a submap seen from far away is pulled toward that submap's viewpoints.
-        near = self._viewpoints(k) - self.node_global[node.index][:2]
-        return float(np.min(np.einsum("ij,ij->i", near, near))) <= lc.max_distance_m**2
+        p = self.node_global[node.index]
+        return _min_sq_distance(self._viewpoints(k), float(p[0]), float(p[1])) <= lc.max_distance_m**2
 
     def _viewpoints(self, k: int) -> np.ndarray:
         """(M, 2) global positions of the nodes inserted into submap ``k`` (cached per optimization)."""
