@@ -94,12 +94,13 @@ def analyse_tof(tof, t0: int, t_end: int, report: InputReport) -> None:
 
 @dataclass(frozen=True)
 class HeadingDrift:
-    """How far the pose graph turned the local trajectory's heading, and how steadily.
+    """How far the pose graph turned the local trajectory's heading.
 
     Attributes:
-        rate_rad_s: least-squares slope of (optimized - local) yaw over time. A z-gyro bias the
-            navigator left unresolved turns the local frame at minus that bias (the local heading
-            integrates gyro - estimated bias), so the loop closures turn it back at this rate.
+        rate_rad_s: least-squares slope of (optimized - local) yaw over time. The local heading
+            integrates the gyro minus the navigator's bias estimate, so a z-gyro bias it left
+            unresolved turns the local heading at (true - estimated bias); where loop closures
+            hold the optimized heading to the map, the correction changes at minus that.
         net_rad: the correction at the last node minus the one at the first.
         span_s: time from the first node to the last.
     """
