@@ -50,19 +50,17 @@ def _read_bias(path: Path) -> tuple[int, np.ndarray]:
 
 def _heading_rate(run: Path, q: dict[str, np.ndarray]) -> float | None:
     """The fitted rate (rad/s) of optimized minus local yaw over the matched nodes, or None."""
+    from tofslam.evaluate.consistency import MATCHES_FILE, _read_matches
     from tofslam.slam.diagnostics import heading_drift
 
-    path = run / "matches.csv"
+    path = run / MATCHES_FILE
     if not path.is_file():
         return None
-    with open(path, newline="") as f:
-        rows = list(csv.DictReader(f))
-    if not rows:
+    m = _read_matches(path)
+    if len(m["stamp_ns"]) == 0:
         return None
-    t = np.array([float(r["t"]) for r in rows])
-    local = np.array([float(r["local_yaw"]) for r in rows])
-    optimized = np.interp(t, q["t"], np.unwrap(q["yaw"]))
-    drift = heading_drift(np.round(t * 1e9).astype(np.int64), local, optimized)
+    optimized = np.interp(m["stamp_ns"] * 1e-9, q["t"], np.unwrap(q["yaw"]))
+    drift = heading_drift(m["stamp_ns"], m["local_yaw"], optimized)
     return None if drift is None else drift.rate_rad_s
 
 
