@@ -111,6 +111,7 @@ loop_closure:
   translation_sigma_m: 0.05
   rotation_sigma_deg: 1.0
   optimize_every_n_nodes: 90
+  final_search_flagged: true
   unverified_after_s: 2.0
   unverified_gap_nodes: 2
   verified_max_residual_m: 0.15

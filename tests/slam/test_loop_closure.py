@@ -23,13 +23,15 @@ def _node(i, pose_local, scan, submaps):
                 submaps[0], True, False)
 
 
-def test_loop_closure_pulls_drifted_end_back_to_the_start(planar_scan_xy):
+def _drifted_loop(planar_scan_xy, sampling_ratio: float):
+    """A loop around the room whose local SLAM drifted linearly to (0.30 m, -0.20 m, 3 degrees) at
+    the end; the last six nodes, back near the start, are searched against submap 0 (the share
+    ``sampling_ratio`` of them). Returns (graph, truth, n)."""
     world = box_world()
     cfg = family_defaults("multizone").model_copy(deep=True)
-    cfg.loop_closure.sampling_ratio = 1.0
+    cfg.loop_closure.sampling_ratio = sampling_ratio
     cfg.loop_closure.min_score = 0.55
     cfg.loop_closure.max_distance_m = 3.0
-    # A loop around the room; local SLAM drifted linearly to (0.30 m, -0.20 m, 3 degrees) at the end.
     n = 40
     ph = np.linspace(0, 2 * np.pi, n)
     truth = np.column_stack([1.4 * np.sin(ph), 0.8 * (1 - np.cos(ph)) - 0.4, 0.3 * np.sin(ph)])
@@ -59,6 +61,18 @@ def test_loop_closure_pulls_drifted_end_back_to_the_start(planar_scan_xy):
             graph.on_submap_finished(submaps[0])
         if i >= 34:  # back near the start: the end of the loop revisits submap 0's area
             graph.search_new_node(node)
+    return graph, truth, n
+
+
+def _end_error_m(graph, truth, n) -> float:
+    """The last node's position error in the frame of the first node (the gauge)."""
+    T0 = compose(graph.node_global[0], inverse(truth[0]))
+    end = compose(inverse(T0), graph.node_global[n - 1])
+    return float(np.hypot(*(end[:2] - truth[n - 1][:2])))
+
+
+def test_loop_closure_pulls_drifted_end_back_to_the_start(planar_scan_xy):
+    graph, truth, n = _drifted_loop(planar_scan_xy, 1.0)
     before = np.hypot(*(graph.node_global[n - 1][:2] - truth[n - 1][:2] - (graph.node_global[0][:2] - truth[0][:2])))
     assert before > 0.3  # the planted drift is there before optimization
     closing = [c for c in graph.closures if c.node >= 34 and c.submap == 0]
@@ -67,13 +81,25 @@ def test_loop_closure_pulls_drifted_end_back_to_the_start(planar_scan_xy):
     # Compare in the frame of the first node (the gauge).
     T0 = compose(graph.node_global[0], inverse(truth[0]))
     end_est = compose(inverse(T0), graph.node_global[n - 1])
-    assert np.hypot(*(end_est[:2] - truth[n - 1][:2])) < 0.08
+    assert _end_error_m(graph, truth, n) < 0.08
     assert abs(end_est[2] - truth[n - 1][2]) < math.radians(1.0)
     # Without the closures the same graph keeps the drift.
     graph.closures.clear()
     graph.optimize()
-    end_open = compose(inverse(compose(graph.node_global[0], inverse(truth[0]))), graph.node_global[n - 1])
-    assert np.hypot(*(end_open[:2] - truth[n - 1][:2])) > 0.3
+    assert _end_error_m(graph, truth, n) > 0.3
+
+
+def test_the_final_search_finds_the_closures_sampling_skipped_for_flagged_nodes_only(planar_scan_xy):
+    graph, truth, n = _drifted_loop(planar_scan_xy, 1e-6)  # online, sampling skips every pair
+    assert graph.closures == [] and graph.n_searches == 0
+    assert graph.search_flagged() == 0  # nothing flagged: nothing searched
+    for i in range(37, n):
+        graph._nodes[i].flags.append("unmapped")
+    added = graph.search_flagged()
+    assert added >= 2 and {c.node for c in graph.closures} <= set(range(37, n))
+    assert graph.search_flagged() == 0  # pairs searched once are not searched again
+    graph.optimize()
+    assert _end_error_m(graph, truth, n) < 0.1
 
 
 def test_only_nodes_near_one_of_a_submaps_viewpoints_are_searched():

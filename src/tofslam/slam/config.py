@@ -374,6 +374,13 @@ class LoopClosureConfig(StrictModel):
     translation_sigma_m: float = Field(0.05, gt=0.0)
     rotation_sigma_deg: float = Field(1.0, gt=0.0)
     optimize_every_n_nodes: int = Field(30, ge=0, description="0 = optimize only at the end")
+    final_search_flagged: bool = Field(
+        True,
+        description="at the end of the run, search every flagged node (low quality, map conflict, unverified, open "
+                    "drift) against every finished submap it is near, not a sampled share, and optimize again "
+                    "(measured: thesis-2d-physical at held-out seeds 3-4 summed 1085 -> 993 cm, rows lost 1 -> 0; "
+                    "office-c at seeds 0-4 3046 -> 2982 cm, tracked 11 -> 12 of 30)",
+    )
     unverified_after_s: float = Field(
         2.0, ge=0.0,
         description="a stretch of low-quality nodes at least this long, timed from the last good node before it (gaps "

@@ -21,6 +21,13 @@ stretch, until a closure ties them back to the map from before it. All three are
 gtsam's marginals would give an uncertainty, not a contradiction with the map, and the graph's
 intra-submap constraints count one local estimate once per node as if independent, so its
 marginals would understate a corridor's drift (not measured here).
+
+Online, a share ``loop_closure.sampling_ratio`` of the node/submap pairs near each other is
+searched (to keep the run real-time). With ``loop_closure.final_search_flagged``,
+:meth:`PoseGraph.search_flagged` then searches every flagged node against every finished submap
+near it, the pairs sampling skipped, and the graph is optimized and judged again: a drifted
+stretch that returns to mapped ground is where the closures matter most, and the flags say which
+stretches those are.
 """
 
 from __future__ import annotations
@@ -112,6 +119,7 @@ class PoseGraph:
         self._odometry_factors: dict[tuple[int, int], object] = {}
         self._submaps: list[Submap] = []
         self._viewpoint_cache: dict[int, tuple[tuple[int, int], np.ndarray]] = {}
+        self._searched: set[tuple[int, int]] = set()  # (node, submap) pairs searched already
 
     # -- bookkeeping --------------------------------------------------------------------------
     def _local_to_global(self, submap_index: int) -> np.ndarray:
@@ -145,6 +153,16 @@ class PoseGraph:
         for node in self._nodes:
             self._try_closure(node, sm.index)
 
+    def search_flagged(self) -> int:
+        """Search every flagged node against every finished submap it is near, unsampled, skipping
+        the pairs searched before. Returns the number of closures added."""
+        before = len(self.closures)
+        for node in self._nodes:
+            if node.flags:
+                for k in self.pyramids:
+                    self._try_closure(node, k, sample=False)
+        return len(self.closures) - before
+
     def search_new_node(self, node: Node) -> None:
         if not self.cfg.loop_closure.enabled:
             return
@@ -176,12 +194,13 @@ class PoseGraph:
             self._viewpoint_cache[k] = hit
         return hit[1]
 
-    def _try_closure(self, node: Node, k: int) -> None:
+    def _try_closure(self, node: Node, k: int, sample: bool = True) -> None:
         lc = self.cfg.loop_closure
-        if not self._eligible(node, k):
+        if (node.index, k) in self._searched or not self._eligible(node, k):
             return
-        if self.rng.random() > lc.sampling_ratio:
+        if sample and self.rng.random() > lc.sampling_ratio:
             return
+        self._searched.add((node.index, k))
         self.n_searches += 1
         prior = compose(inverse(self.submap_global[k]), self.node_global[node.index])
         pyr = self.pyramids[k]

@@ -116,6 +116,13 @@ class Slam2D:
         self.graph.mark_map_conflicts()
         self.graph.mark_unverified()
         self.graph.mark_open_drift()
+        if self.cfg.loop_closure.final_search_flagged and self.graph.search_flagged():
+            for n in nodes:
+                n.flags[:] = [f for f in n.flags if f not in ("map_conflict", "unverified", "open_drift")]
+            self.graph.optimize()
+            self.graph.mark_map_conflicts()
+            self.graph.mark_unverified()
+            self.graph.mark_open_drift()
         poses = np.array([self.graph.node_global[n.index] for n in nodes])
         stamps = np.array([n.stamp_ns for n in nodes], np.int64)
         # Nodes share a stamp only if two scans ended on the same reading time; keep the last.
