@@ -67,6 +67,10 @@ def _min_sq_distance(points: np.ndarray, x: float, y: float) -> float:
     return best
 
 
+# Flags set on the optimized graph at the end of a run (judge_end_of_run), not by local SLAM.
+END_OF_RUN_FLAGS = ("map_conflict", "unverified", "open_drift")
+
+
 def _X(i: int) -> int:
     return gtsam.symbol("x", i)
 
@@ -394,6 +398,16 @@ class PoseGraph:
                 nd.flags.append("map_conflict")
                 n_flagged += 1
         return n_flagged
+
+    def judge_end_of_run(self) -> None:
+        """Set the end-of-run flags afresh on the current poses: drop those of an earlier judgement,
+        then :meth:`mark_map_conflicts`, :meth:`mark_unverified` (which reads the conflicts) and
+        :meth:`mark_open_drift`."""
+        for nd in self._nodes:
+            nd.flags[:] = [f for f in nd.flags if f not in END_OF_RUN_FLAGS]
+        self.mark_map_conflicts()
+        self.mark_unverified()
+        self.mark_open_drift()
 
     def mark_open_drift(self) -> int:
         """Flag 'open_drift' the nodes after more than ``loop_closure.open_drift_m`` of travel along

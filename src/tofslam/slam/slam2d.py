@@ -113,16 +113,10 @@ class Slam2D:
 
             raise SlamError("no scan could be formed from the readings (all filtered out?)")
         self.graph.optimize()
-        self.graph.mark_map_conflicts()
-        self.graph.mark_unverified()
-        self.graph.mark_open_drift()
+        self.graph.judge_end_of_run()
         if self.cfg.loop_closure.final_search_flagged and self.graph.search_flagged():
-            for n in nodes:
-                n.flags[:] = [f for f in n.flags if f not in ("map_conflict", "unverified", "open_drift")]
             self.graph.optimize()
-            self.graph.mark_map_conflicts()
-            self.graph.mark_unverified()
-            self.graph.mark_open_drift()
+            self.graph.judge_end_of_run()
         poses = np.array([self.graph.node_global[n.index] for n in nodes])
         stamps = np.array([n.stamp_ns for n in nodes], np.int64)
         # Nodes share a stamp only if two scans ended on the same reading time; keep the last.
