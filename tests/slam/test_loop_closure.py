@@ -23,19 +23,20 @@ def _node(i, pose_local, scan, submaps):
                 submaps[0], True, False)
 
 
-def _drifted_loop(planar_scan_xy, sampling_ratio: float):
+def _drifted_loop(planar_scan_xy, sampling_ratio: float, ramp: tuple[int, int] = (0, 40), min_score: float = 0.55):
     """A loop around the room whose local SLAM drifted linearly to (0.30 m, -0.20 m, 3 degrees) at
-    the end; the last six nodes, back near the start, are searched against submap 0 (the share
-    ``sampling_ratio`` of them). Returns (graph, truth, n)."""
+    the end, over the nodes ``ramp`` (from, to); the last six nodes, back near the start, are
+    searched against submap 0 (the share ``sampling_ratio`` of them). Returns (graph, truth, n)."""
     world = box_world()
     cfg = family_defaults("multizone").model_copy(deep=True)
     cfg.loop_closure.sampling_ratio = sampling_ratio
-    cfg.loop_closure.min_score = 0.55
+    cfg.loop_closure.min_score = min_score
     cfg.loop_closure.max_distance_m = 3.0
     n = 40
     ph = np.linspace(0, 2 * np.pi, n)
     truth = np.column_stack([1.4 * np.sin(ph), 0.8 * (1 - np.cos(ph)) - 0.4, 0.3 * np.sin(ph)])
-    drift = np.outer(np.linspace(0, 1, n), [0.30, -0.20, math.radians(3.0)])
+    share = np.clip((np.arange(n) - ramp[0]) / max(ramp[1] - 1 - ramp[0], 1), 0.0, 1.0)
+    drift = np.outer(share, [0.30, -0.20, math.radians(3.0)])
     local = truth + drift
     g = cfg.grid
     submaps, nodes = [], []
@@ -133,3 +134,44 @@ def test_only_nodes_near_one_of_a_submaps_viewpoints_are_searched():
         graph.search_new_node(node)
         # Both are within 2.1 m of the centre (0.5, 0); only the first is near a viewpoint.
         assert graph.n_searches - before == (1 if i == 3 else 0)
+
+
+def _errors_m(graph, truth, n) -> np.ndarray:
+    """(n,) position error of every node in the frame of the first node (the gauge)."""
+    T0 = compose(graph.node_global[0], inverse(truth[0]))
+    est = np.array([compose(inverse(T0), graph.node_global[i]) for i in range(n)])
+    return np.hypot(*(est[:, :2] - truth[:, :2]).T)
+
+
+def test_loosened_untied_nodes_take_the_correction_where_the_drift_was(planar_scan_xy):
+    # The local trajectory drifted only over nodes 20-33, which the end of the run judged
+    # 'unverified'; the closures at the end must be absorbed there, not spread over the nodes
+    # before it, which were right.
+    errors = {}
+    for loose in (None, 0.5):
+        graph, truth, n = _drifted_loop(planar_scan_xy, 1.0, ramp=(20, 34), min_score=0.5)
+        assert len(graph.closures) >= 3
+        graph.cfg.pose_graph.untied_intra_sigma_m = loose
+        for i in range(20, 34):
+            graph._nodes[i].flags.append("unverified")
+        assert graph.untied_nodes() == frozenset(range(20, 34))
+        graph.optimize(loosen=graph.untied_nodes())
+        errors[loose] = _errors_m(graph, truth, n)
+    stiff, loose = errors[None], errors[0.5]
+    assert stiff[:20].max() > 0.08 and loose[:20].max() < 0.06  # the good stretch stays put
+    assert stiff[20:34].max() > 0.15 and loose[20:34].max() < 0.1
+    assert loose[34:].max() < 0.05  # and the end is closed either way
+
+
+def test_the_end_of_run_judgement_keeps_the_flags_of_the_nodes_it_is_told_to(planar_scan_xy):
+    # Nothing in this loop is weak, so a fresh judgement flags nothing: the 'unverified' planted on
+    # nodes 20-33 goes, except on the nodes kept (a stretch the last optimization bent into place).
+    graph, _, n = _drifted_loop(planar_scan_xy, 1.0)
+    graph.optimize()
+    for i in range(20, 34):
+        graph._nodes[i].flags.append("unverified")
+    graph._nodes[22].flags.insert(0, "low_score")  # not an end-of-run flag: never dropped
+    graph.judge_end_of_run(keep=frozenset(range(20, 26)))
+    flagged = {i for i in range(n) if "unverified" in graph._nodes[i].flags}
+    assert flagged == set(range(20, 26))
+    assert graph._nodes[22].flags == ["low_score", "unverified"]

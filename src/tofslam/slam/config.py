@@ -431,6 +431,16 @@ class PoseGraphConfig(StrictModel):
     degenerate_sigma_m: float = Field(0.5, gt=0.0, description="along a degenerate direction, intra constraints are this loose")
     odometry_translation_sigma_m: float = Field(0.1, gt=0.0, description="between consecutive nodes, per node")
     odometry_rotation_sigma_deg: float = Field(0.5, gt=0.0, description="gyro yaw between consecutive nodes")
+    untied_intra_sigma_m: float | None = Field(
+        0.5, gt=0.0,
+        description="in the run's last optimization, the intra-submap constraints of the nodes the end of the run "
+                    "judged untied (map_conflict, unverified, open_drift) are at least this loose, so the closures "
+                    "bend those stretches instead of the trusted ones; the nodes keep their flags (their pose is then "
+                    "the bend's, not their scans'). null = as stiff as every node's. Measured against null, cumulated "
+                    "RMS summed (capped at 3 m): thesis-2d seeds 0-2 586 -> 577 cm (targets 44 -> 43 of 51); "
+                    "thesis-2d-physical seeds 0-2 1166 -> 1119 cm, lost 3 -> 1; held out: thesis-2d-physical seeds 3-4 "
+                    "993 -> 976 cm, thesis-b seeds 3-5 152 -> 159 cm (lost 1 -> 2), office-c seeds 0-4 2982 -> 2987 cm",
+    )
     max_iterations: int = Field(50, ge=1)
 
 

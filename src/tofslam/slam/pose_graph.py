@@ -27,7 +27,10 @@ searched (to keep the run real-time). With ``loop_closure.final_search_flagged``
 :meth:`PoseGraph.search_flagged` then searches every flagged node against every finished submap
 near it, the pairs sampling skipped, and the graph is optimized and judged again: a drifted
 stretch that returns to mapped ground is where the closures matter most, and the flags say which
-stretches those are.
+stretches those are. In that last optimization the intra-submap constraints of the nodes judged
+untied (:meth:`PoseGraph.untied_nodes`) are loosened to ``pose_graph.untied_intra_sigma_m``, so the
+closures bend the stretch that drifted rather than the trusted ones around it; those nodes keep
+their flags, as their poses then come from the bend, not from their own scans.
 """
 
 from __future__ import annotations
@@ -399,15 +402,18 @@ class PoseGraph:
                 n_flagged += 1
         return n_flagged
 
-    def judge_end_of_run(self) -> None:
-        """Set the end-of-run flags afresh on the current poses: drop those of an earlier judgement,
-        then :meth:`mark_map_conflicts`, :meth:`mark_unverified` (which reads the conflicts) and
-        :meth:`mark_open_drift`."""
+    def judge_end_of_run(self, keep: frozenset[int] = frozenset()) -> None:
+        """Set the end-of-run flags afresh on the current poses: drop those of an earlier judgement
+        (except on the nodes ``keep``), then :meth:`mark_map_conflicts`, :meth:`mark_unverified`
+        (which reads the conflicts) and :meth:`mark_open_drift`."""
+        kept = {nd.index: [f for f in nd.flags if f in END_OF_RUN_FLAGS] for nd in self._nodes if nd.index in keep}
         for nd in self._nodes:
             nd.flags[:] = [f for f in nd.flags if f not in END_OF_RUN_FLAGS]
         self.mark_map_conflicts()
         self.mark_unverified()
         self.mark_open_drift()
+        for nd in self._nodes:
+            nd.flags.extend(f for f in kept.get(nd.index, ()) if f not in nd.flags)
 
     def mark_open_drift(self) -> int:
         """Flag 'open_drift' the nodes after more than ``loop_closure.open_drift_m`` of travel along
@@ -432,8 +438,30 @@ class PoseGraph:
         return n_flagged
 
     # -- optimization -------------------------------------------------------------------------
-    def optimize(self) -> None:
-        """Build the factor graph from all constraints and optimize it (updates global poses)."""
+    def untied_nodes(self) -> frozenset[int]:
+        """Indices of the nodes carrying an end-of-run flag (:data:`END_OF_RUN_FLAGS`)."""
+        return frozenset(nd.index for nd in self._nodes if any(f in END_OF_RUN_FLAGS for f in nd.flags))
+
+    def _intra(self, n: Node, translation_sigma_m: float) -> list:
+        """The node's factors to its submaps (its pose in each submap's frame, from local SLAM)."""
+        pg = self.cfg.pose_graph
+        r_i = math.radians(pg.intra_rotation_sigma_deg)
+        cov = np.diag([translation_sigma_m**2, translation_sigma_m**2, r_i**2])
+        if n.degenerate:
+            d = rot2(-n.pose_local[2]) @ n.degenerate_dir
+            cov[:2, :2] += max(pg.degenerate_sigma_m**2 - translation_sigma_m**2, 0.0) * np.outer(d, d)
+        noise = gtsam.noiseModel.Gaussian.Covariance(cov)
+        return [gtsam.BetweenFactorPose2(_S(k), _X(n.index),
+                                         _p2(compose(inverse(self._submaps[k].origin_pose), n.pose_local)), noise)
+                for k in n.submaps]
+
+    def optimize(self, loosen: frozenset[int] = frozenset()) -> None:
+        """Build the factor graph from all constraints and optimize it (updates global poses).
+
+        Args:
+            loosen: nodes whose intra-submap constraints are at least ``pose_graph.untied_intra_sigma_m``
+                loose (none when that is null).
+        """
         cfg = self.cfg
         pg = cfg.pose_graph
         nodes = self._nodes
@@ -454,20 +482,16 @@ class PoseGraph:
             graph.add(gtsam.PriorFactorPose2(_X(nodes[0].index), _p2(self.node_global[nodes[0].index]),
                                              gtsam.noiseModel.Isotropic.Sigma(3, 1e-6)))
         s_i = pg.intra_translation_sigma_m
-        r_i = math.radians(pg.intra_rotation_sigma_deg)
+        loose = max(s_i, pg.untied_intra_sigma_m) if pg.untied_intra_sigma_m is not None else None
         for n in nodes:
-            cached = self._intra_factors.get(n.index)
-            if cached is None or cached[0] != tuple(n.submaps):
-                cov = np.diag([s_i**2, s_i**2, r_i**2])
-                if n.degenerate:
-                    d = rot2(-n.pose_local[2]) @ n.degenerate_dir
-                    cov[:2, :2] += (pg.degenerate_sigma_m**2 - s_i**2) * np.outer(d, d)
-                noise = gtsam.noiseModel.Gaussian.Covariance(cov)
-                factors = [gtsam.BetweenFactorPose2(_S(k), _X(n.index),
-                                                    _p2(compose(inverse(self._submaps[k].origin_pose), n.pose_local)), noise)
-                           for k in n.submaps]
-                cached = self._intra_factors[n.index] = (tuple(n.submaps), factors)
-            for f in cached[1]:
+            if loose is not None and n.index in loosen:
+                factors = self._intra(n, loose)
+            else:
+                cached = self._intra_factors.get(n.index)
+                if cached is None or cached[0] != tuple(n.submaps):
+                    cached = self._intra_factors[n.index] = (tuple(n.submaps), self._intra(n, s_i))
+                factors = cached[1]
+            for f in factors:
                 graph.add(f)
         odo = gtsam.noiseModel.Diagonal.Sigmas(
             np.array([pg.odometry_translation_sigma_m, pg.odometry_translation_sigma_m,

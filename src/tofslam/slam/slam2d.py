@@ -114,9 +114,13 @@ class Slam2D:
             raise SlamError("no scan could be formed from the readings (all filtered out?)")
         self.graph.optimize()
         self.graph.judge_end_of_run()
-        if self.cfg.loop_closure.final_search_flagged and self.graph.search_flagged():
-            self.graph.optimize()
-            self.graph.judge_end_of_run()
+        added = self.cfg.loop_closure.final_search_flagged and self.graph.search_flagged() > 0
+        # The stretches judged untied are loosened for the last optimization (and keep their flags:
+        # a pose the closures bent into place is the bend's, not its scans').
+        untied = self.graph.untied_nodes() if self.cfg.pose_graph.untied_intra_sigma_m is not None else frozenset()
+        if added or untied:
+            self.graph.optimize(loosen=untied)
+            self.graph.judge_end_of_run(keep=untied)
         poses = np.array([self.graph.node_global[n.index] for n in nodes])
         stamps = np.array([n.stamp_ns for n in nodes], np.int64)
         # Nodes share a stamp only if two scans ended on the same reading time; keep the last.
