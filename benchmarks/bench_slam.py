@@ -7,7 +7,9 @@ Without RECORDING a synthetic flight is used (8 sensors, 3x3 zones, 220 ms, 2.75
 realistic setup of the thesis) of ``--duration`` seconds. Prints the flight duration, the SLAM
 processing time (bag reading excluded, as it is shared with every other stage), the real-time
 factor, the bag reading time, and the peak traced Python memory (tracemalloc: numpy buffers
-included) plus the process's peak resident set size.
+included) and the peak resident set size of a fresh process that imports the SLAM and runs it once,
+as `tofslam slam` does (this process's own peak RSS grows from one repeated run to the next:
+allocator and library caches, not the SLAM's working set; it is printed too).
 """
 
 from __future__ import annotations
@@ -17,6 +19,32 @@ import resource
 import sys
 import time
 from pathlib import Path
+
+
+def _source(recording: Path | None, duration_s: float):
+    if recording is None:
+        from tofslam.slam.synthetic import synthetic_loop_flight
+
+        return synthetic_loop_flight(duration_s)
+    return recording
+
+
+def _run_once(recording: Path | None, duration_s: float, config: Path | None) -> None:
+    from tofslam.slam import run_slam
+
+    run_slam(_source(recording, duration_s), config=config, evaluate_ground_truth=False)
+
+
+def fresh_process_peak_rss_mb(recording: Path | None, duration_s: float, config: Path | None) -> float:
+    """Peak RSS (MB) of a new interpreter that imports the SLAM and runs it once."""
+    import multiprocessing
+
+    proc = multiprocessing.get_context("spawn").Process(target=_run_once, args=(recording, duration_s, config))
+    proc.start()
+    proc.join()
+    if proc.exitcode != 0:
+        raise SystemExit(f"error: the fresh-process run failed (exit code {proc.exitcode})")
+    return resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -30,14 +58,12 @@ def main(argv: list[str] | None = None) -> int:
     from tofslam.slam import run_slam
     from tofslam.slam.app import peak_memory_of
 
+    source = _source(args.recording, args.duration)
     if args.recording is None:
-        from tofslam.slam.synthetic import synthetic_loop_flight
-
-        source = synthetic_loop_flight(args.duration)
         name = f"synthetic loop, {args.duration:.0f} s, 8 sensors 3x3 220 ms 2.75 m"
     else:
-        source = args.recording
         name = str(args.recording)
+    fresh_rss_mb = fresh_process_peak_rss_mb(args.recording, args.duration, args.config)
     runs = []
     # Timed runs untraced (tracemalloc slows every allocation: 2x on the dense path), then one
     # traced run for the memory peak.
@@ -55,7 +81,8 @@ def main(argv: list[str] | None = None) -> int:
           f"{result.output.n_submaps} submaps, {result.output.n_loop_closures} loop closures")
     print(f"SLAM processing   {best:.2f} s (best of {len(runs)}) -> {result.flight_duration_s / best:.1f}x real time")
     print(f"bag reading       {result.read_s:.2f} s; wall time of the last run {wall:.2f} s")
-    print(f"peak memory       {peak_mb:.0f} MB traced (separate run), {rss_mb:.0f} MB peak RSS of the process")
+    print(f"peak memory       {fresh_rss_mb:.0f} MB peak RSS of a fresh process running it once; {peak_mb:.0f} MB "
+          f"traced (separate run); {rss_mb:.0f} MB peak RSS of this process after {len(runs) + 1} runs")
     return 0
 
 
