@@ -75,7 +75,7 @@ matcher:
   translation_weight: 1.0
   rotation_weight: 10.0
   max_iterations: 20
-  degeneracy_ratio: 0.2
+  degeneracy_ratio: 0.05
   low_score: 0.5
   max_unmapped_share: 0.5
   max_innovation_chi2: 13.8

@@ -86,6 +86,30 @@ def test_corridor_is_degenerate_along_its_axis_and_the_prior_is_kept():
     assert abs(fixed[1] - true[1]) < 0.015  # across it: the scan
 
 
+@pytest.mark.parametrize("x", [2.0, 2.5, 3.0])
+def test_a_room_whose_far_ends_are_in_reach_keeps_the_match_along_its_length(x):
+    # A room 7 m x 3.4 m seen by a 4 m dense scan from inside, its end walls 3-4 m away: the match
+    # recovers a 4 cm offset, yet one direction's information is a tenth of the other's (at the
+    # optimum a point on a wall's crest adds little). The dense family's threshold (0.2 once) must
+    # not call that degenerate and put the prediction back (office-c's rooms: a dense run drifted
+    # 2 m that way).
+    from tofslam.slam.config import family_defaults
+
+    m = family_defaults("dense").matcher
+    w = corridor_world(length_m=6.0, width_m=3.4)
+    g = _map(w, [np.array([x0, 0.3, 0.0]) for x0 in np.arange(1.5, 4.51, 0.25)], n=1440, reach=4.0)
+    true = np.array([x, 0.3, 0.05])
+    prior = true + np.array([0.04, 0.02, 0.0])
+    pts = _scan(w, true, n=1440, reach=4.0)
+    res = match_least_squares(g.match, g.origin_xy, g.resolution_m, g.unknown_prob, pts, prior, prior,
+                              m.occupied_space_weight, m.translation_weight, m.rotation_weight, m.max_iterations,
+                              wall_window=m.wall_window_cells)
+    assert np.hypot(*(res.pose[:2] - true[:2])) < 0.01
+    deg = analyse_degeneracy(res.information, m.degeneracy_ratio)
+    assert m.degeneracy_ratio < deg.ratio < 0.2 and not deg.degenerate
+    assert np.hypot(*(remap_along_degenerate(res.pose, prior, deg)[:2] - true[:2])) < 0.01
+
+
 def test_room_is_not_degenerate(room):
     w, g = room
     true = np.array([0.1, 0.1, 0.1])
