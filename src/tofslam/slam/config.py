@@ -509,6 +509,7 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         # A room whose far walls are in reach gives a tenth of the information along one direction
         # as across it, and the match is right along it: 0.2 called that degenerate and put the
         # prediction back (office-c's dense row, seeds 0-4: 387 -> 41 cm summed with 0.05, lost 2 -> 0;
+        # held-out seeds 5-6: 33.3 / 161.7 (lost) -> 6.2 / 12.3 cm;
         # thesis-a's 20 -> 23 cm at seeds 0-2 and 26 -> 23 cm with the physical study's noisy IMU,
         # 44 -> 50 cm at its held-out seeds 3-4).
         "matcher": {"translation_weight": 1.0, "rotation_weight": 10.0, "low_score": 0.5, "skip_unknown": False,
