@@ -8,7 +8,7 @@ realistic setup of the thesis) of ``--duration`` seconds. Prints the flight dura
 processing time (bag reading excluded, as it is shared with every other stage), the real-time
 factor, the bag reading time, and the peak traced Python memory (tracemalloc: numpy buffers
 included) and the peak resident set size of a fresh process that imports the SLAM and runs it once,
-as `tofslam slam` does (this process's own peak RSS grows from one repeated run to the next:
+as `tofslam slam` does (for the synthetic flight, generating it too; this process's own peak RSS grows from one repeated run to the next:
 allocator and library caches, not the SLAM's working set; it is printed too).
 """
 

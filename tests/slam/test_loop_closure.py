@@ -65,11 +65,16 @@ def _drifted_loop(planar_scan_xy, sampling_ratio: float, ramp: tuple[int, int] =
     return graph, truth, n
 
 
-def _end_error_m(graph, truth, n) -> float:
-    """The last node's position error in the frame of the first node (the gauge)."""
+def _errors_m(graph, truth, n) -> np.ndarray:
+    """(n,) position error of every node in the frame of the first node (the gauge)."""
     T0 = compose(graph.node_global[0], inverse(truth[0]))
-    end = compose(inverse(T0), graph.node_global[n - 1])
-    return float(np.hypot(*(end[:2] - truth[n - 1][:2])))
+    est = np.array([compose(inverse(T0), graph.node_global[i]) for i in range(n)])
+    return np.hypot(*(est[:, :2] - truth[:, :2]).T)
+
+
+def _end_error_m(graph, truth, n) -> float:
+    """The last node's position error in the frame of the first node."""
+    return float(_errors_m(graph, truth, n)[n - 1])
 
 
 def test_loop_closure_pulls_drifted_end_back_to_the_start(planar_scan_xy):
@@ -134,13 +139,6 @@ def test_only_nodes_near_one_of_a_submaps_viewpoints_are_searched():
         graph.search_new_node(node)
         # Both are within 2.1 m of the centre (0.5, 0); only the first is near a viewpoint.
         assert graph.n_searches - before == (1 if i == 3 else 0)
-
-
-def _errors_m(graph, truth, n) -> np.ndarray:
-    """(n,) position error of every node in the frame of the first node (the gauge)."""
-    T0 = compose(graph.node_global[0], inverse(truth[0]))
-    est = np.array([compose(inverse(T0), graph.node_global[i]) for i in range(n)])
-    return np.hypot(*(est[:, :2] - truth[:, :2]).T)
 
 
 def test_loosened_untied_nodes_take_the_correction_where_the_drift_was(planar_scan_xy):

@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from tofslam.slam.config import family_defaults
 from tofslam.slam.grid import ProbabilityGrid
 from tofslam.slam.local_builder import transform_xy
 from tofslam.slam.matching import (
@@ -93,8 +94,6 @@ def test_a_room_whose_far_ends_are_in_reach_keeps_the_match_along_its_length(x):
     # optimum a point on a wall's crest adds little). The dense family's threshold (0.2 once) must
     # not call that degenerate and put the prediction back (office-c's rooms: a dense run drifted
     # 2 m that way).
-    from tofslam.slam.config import family_defaults
-
     m = family_defaults("dense").matcher
     w = corridor_world(length_m=6.0, width_m=3.4)
     g = _map(w, [np.array([x0, 0.3, 0.0]) for x0 in np.arange(1.5, 4.51, 0.25)], n=1440, reach=4.0)
