@@ -76,6 +76,7 @@ matcher:
   rotation_weight: 10.0
   max_iterations: 20
   degeneracy_ratio: 0.05
+  degeneracy_from: gradient
   low_score: 0.5
   max_unmapped_share: 0.5
   max_innovation_chi2: 13.8

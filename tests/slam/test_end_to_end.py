@@ -72,7 +72,7 @@ def test_each_matched_node_records_what_was_fused(flight):
 def test_a_broken_matcher_exceeds_the_bound(flight, monkeypatch, rms_error_m):
     # A matcher that returns its prior: dead reckoning on biases that are never corrected.
     def broken(grid, origin, res, unknown, pts, initial, prior, *args):
-        return MatchResult(np.asarray(prior, float), 0.9, np.eye(3), 0.0)
+        return MatchResult(np.asarray(prior, float), 0.9, np.eye(3), 0.0, geometric_information=np.eye(2))
 
     monkeypatch.setattr(local_builder, "match_least_squares", broken)
     result = run_slam(flight)
@@ -141,7 +141,7 @@ def test_a_runaway_navigator_is_restarted_and_flagged(flight, monkeypatch):
         return d2
 
     def broken(grid, origin, res, unknown, pts, initial, prior, *args):
-        return MatchResult(np.asarray(prior, float), 0.9, np.eye(3), 0.0)
+        return MatchResult(np.asarray(prior, float), 0.9, np.eye(3), 0.0, geometric_information=np.eye(2))
 
     monkeypatch.setattr(ins.InertialNavigator, "update_pose", runaway)
     monkeypatch.setattr(local_builder, "match_least_squares", broken)  # nothing pulls it back

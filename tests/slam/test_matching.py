@@ -9,12 +9,15 @@ from tofslam.slam.config import family_defaults
 from tofslam.slam.grid import ProbabilityGrid
 from tofslam.slam.local_builder import transform_xy
 from tofslam.slam.matching import (
+    MatchResult,
     analyse_degeneracy,
+    degeneracy_of,
+    geometric_information,
     match_correlative,
     match_least_squares,
     remap_along_degenerate,
 )
-from tofslam.slam.synthetic import box_world, corridor_world
+from tofslam.slam.synthetic import SegmentWorld, box_world, corridor_world
 
 
 def _scan(world, pose, n=720, reach=4.0):
@@ -107,6 +110,57 @@ def test_a_room_whose_far_ends_are_in_reach_keeps_the_match_along_its_length(x):
     deg = analyse_degeneracy(res.information, m.degeneracy_ratio)
     assert m.degeneracy_ratio < deg.ratio < 0.2 and not deg.degenerate
     assert np.hypot(*(remap_along_degenerate(res.pose, prior, deg)[:2] - true[:2])) < 0.01
+
+
+def test_geometric_information_counts_the_points_on_each_wall_by_its_normal():
+    # Two straight walls, x = 1.025 (normal along x) and y = 1.025 (normal along y), mapped from
+    # two poses; 10 scan points on the first, 3 on the second, 2 in free space: the translation
+    # information is diag(10, 3), so the weak direction is y at a ratio of 0.3.
+    w = SegmentWorld(np.array([[(1.025, -2.0), (1.025, 2.0)], [(-2.0, 1.025), (1.025, 1.025)]]))
+    g = _map(w, [np.array([0.0, 0.0, 0.0]), np.array([-0.3, -0.2, 0.3])], reach=4.0)
+    pts = np.vstack([np.column_stack([np.full(10, 1.025), np.linspace(-1.5, -0.5, 10)]),
+                     np.column_stack([np.linspace(-1.5, -1.0, 3), np.full(3, 1.025)]),
+                     [[0.0, 0.0], [-0.5, 0.3]]])
+    H = geometric_information(g.match, g.origin_xy, g.resolution_m, g.unknown_prob, pts, np.zeros(3), 2, g.known)
+    np.testing.assert_allclose(H, [[10.0, 0.0], [0.0, 3.0]], atol=0.2)
+    deg = analyse_degeneracy(H, 0.2)
+    assert abs(deg.ratio - 0.3) < 0.03 and not deg.degenerate
+    assert abs(abs(deg.direction_xy[1]) - 1.0) < 0.01
+    # Turned by 90 degrees, the same points see the walls the other way round.
+    turned = geometric_information(g.match, g.origin_xy, g.resolution_m, g.unknown_prob, pts @ np.array([[0, -1], [1, 0]]),
+                                   np.array([0.0, 0.0, math.pi / 2]), 2, g.known)
+    np.testing.assert_allclose(turned, H, atol=0.2)
+
+
+def test_geometric_degeneracy_follows_the_walls_a_scan_touches():
+    # A corridor with no end in reach: nothing along it; a 7 m x 3.4 m room whose end walls are
+    # in reach: its length is the weaker direction but well constrained.
+    w = corridor_world(length_m=40.0)
+    g = _map(w, [np.array([x, 0.0, 0.0]) for x in np.arange(13.0, 18.01, 0.25)], n=1440, reach=2.5)
+    pose = np.array([15.7, 0.0, 0.0])
+    deg = analyse_degeneracy(geometric_information(g.match, g.origin_xy, g.resolution_m, g.unknown_prob,
+                                                   _scan(w, pose, n=1440, reach=2.5), pose, 2, g.known), 0.1)
+    assert deg.degenerate and deg.ratio < 0.02 and abs(abs(deg.direction_xy[0]) - 1.0) < 0.01
+    w = corridor_world(length_m=6.0, width_m=3.4)
+    g = _map(w, [np.array([x0, 0.3, 0.0]) for x0 in np.arange(1.5, 4.51, 0.25)], n=1440, reach=4.0)
+    for x in (2.0, 2.5, 3.0):
+        pose = np.array([x, 0.3, 0.05])
+        deg = analyse_degeneracy(geometric_information(g.match, g.origin_xy, g.resolution_m, g.unknown_prob,
+                                                       _scan(w, pose, n=1440, reach=4.0), pose, 2, g.known), 0.1)
+        assert 0.2 < deg.ratio < 0.5 and abs(abs(deg.direction_xy[0]) - 1.0) < 0.01
+
+
+def test_either_criterion_takes_the_weaker_of_the_two():
+    # Gradient information weak along y (ratio 0.05), the wall normals weak along x (ratio 0.5).
+    res = MatchResult(np.zeros(3), 0.8, np.diag([1.0, 0.05, 0.0]), 0.0, geometric_information=np.diag([0.5, 1.0]))
+    grad, geo, either = (degeneracy_of(res, c, 0.1) for c in ("gradient", "geometric", "either"))
+    assert grad.degenerate and abs(grad.ratio - 0.05) < 1e-9 and abs(abs(grad.direction_xy[1]) - 1.0) < 1e-9
+    assert not geo.degenerate and abs(geo.ratio - 0.5) < 1e-9 and abs(abs(geo.direction_xy[0]) - 1.0) < 1e-9
+    assert either.ratio == grad.ratio and np.array_equal(either.direction_xy, grad.direction_xy) and either.degenerate
+    res = MatchResult(np.zeros(3), 0.8, np.diag([1.0, 0.5, 0.0]), 0.0, geometric_information=np.diag([0.02, 1.0]))
+    assert degeneracy_of(res, "either", 0.1).degenerate and abs(abs(degeneracy_of(res, "either", 0.1).direction_xy[0]) - 1) < 1e-9
+    with pytest.raises(ValueError, match="geometric information"):
+        degeneracy_of(MatchResult(np.zeros(3), 0.8, np.eye(3), 0.0), "either", 0.1)
 
 
 def test_room_is_not_degenerate(room):

@@ -288,6 +288,18 @@ class MatcherConfig(StrictModel):
                     "too much: 0.2 / 0.1 / 0.05 measured 258 / 202 / 196 cm summed over thesis-2d and 953 / 857 / 863 over "
                     "thesis-2d-physical",
     )
+    degeneracy_from: Literal["gradient", "geometric", "either"] = Field(
+        "either",
+        description="information the degeneracy is judged on: the matcher's Gauss-Newton information at the optimum "
+                    "(gradient), the wall normals of the map under the scan's points, point-to-line ICP's "
+                    "(geometric; wall_window_cells, at least 2, either side of each point), or both (either: "
+                    "degenerate when one of them is below degeneracy_ratio, along the weaker one's direction). "
+                    "gradient -> either measured, cumulated RMS summed over the multizone rows (capped at 3 m): "
+                    "thesis-2d seeds 0-2 450 -> 395 cm, its thesis-b seeds 3-5 159 -> 98 cm (lost 2 -> 0), "
+                    "thesis-2d-physical seeds 0-2 776 -> 746 cm and held-out 3-4 773 -> 827 cm, office-c seeds 0-4 "
+                    "2600 -> 2479 cm. geometric alone: 390, 83, 841, 854, 2313 cm (the physical model's noisy walls "
+                    "are mapped thick, less straight, so its corridors keep information along them)",
+    )
     low_score: float = Field(0.45, ge=0.0, le=1.0, description="a match scoring below this marks a low-quality node")
     max_unmapped_share: float = Field(
         0.5, gt=0.0, le=1.0, description="a scan with more of its hits in never-observed cells is flagged (drift risk)"
@@ -512,8 +524,10 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         # held-out seeds 5-6: 33.3 / 161.7 (lost) -> 6.2 / 12.3 cm;
         # thesis-a's 20 -> 23 cm at seeds 0-2 and 26 -> 23 cm with the physical study's noisy IMU,
         # 44 -> 50 cm at its held-out seeds 3-4).
+        # The wall-normal criterion (degeneracy_from: either) measured worse here: office-c's dense
+        # row 41 -> 85 cm summed over seeds 0-4 (thesis-a's unchanged).
         "matcher": {"translation_weight": 1.0, "rotation_weight": 10.0, "low_score": 0.5, "skip_unknown": False,
-                    "degeneracy_ratio": 0.05},
+                    "degeneracy_ratio": 0.05, "degeneracy_from": "gradient"},
         "loop_closure": {"min_score": 0.65, "optimize_every_n_nodes": 90},
     },
     "sparse": {
@@ -535,7 +549,10 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         # 91/219/30 -> 70/574/77 cm. Other floors (tofslam slam on the studies' recordings, summed
         # over seeds 0-2; 0.002 m: 1x1 84, 2x2 28, physical 2x2 95 cm): 0.01 m 77, 38, 91 cm;
         # 0.015 m 97, 42, 109 cm.
-        "matcher": {"translation_weight": 2.0, "keep_matched_position": False, "position_sigma_m": 0.002},
+        # degeneracy_from either (the multizone default) measured worse on one to four zones per
+        # sensor: 1x1 and 2x2 summed over seeds 0-2, 107 -> 113 cm (thesis-2d), 317 -> 340 cm (physical).
+        "matcher": {"translation_weight": 2.0, "keep_matched_position": False, "position_sigma_m": 0.002,
+                    "degeneracy_from": "gradient"},
     },
 }
 

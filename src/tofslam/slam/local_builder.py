@@ -51,7 +51,7 @@ from tofslam.slam.imu import AttitudeTrack
 from tofslam.slam.ins import InertialNavigator
 from tofslam.slam.motion import HorizontalKalman, YawBiasEstimator
 from tofslam.slam.matching import (
-    analyse_degeneracy,
+    degeneracy_of,
     free_space_samples,
     match_correlative,
     match_least_squares,
@@ -561,8 +561,9 @@ class LocalTrajectoryBuilder:
                 g.match, g.origin_xy, g.resolution_m, g.unknown_prob, pts, init, pred,
                 m.occupied_space_weight, m.translation_weight, m.rotation_weight, m.max_iterations,
                 free_pts, m.free_space_weight, g.known if m.skip_unknown else None, m.wall_window_cells,
+                max(m.wall_window_cells, 2) if m.degeneracy_from in ("geometric", "either") else 0,
             )
-            deg = analyse_degeneracy(res.information, m.degeneracy_ratio)
+            deg = degeneracy_of(res, m.degeneracy_from, m.degeneracy_ratio)
             match_cov = res.translation_covariance(m.position_sigma_m, cfg.pose_graph.degenerate_sigma_m)
             pose = remap_along_degenerate(res.pose, pred, deg)
             pose[2] = wrap_angle(pose[2])

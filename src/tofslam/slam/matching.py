@@ -188,6 +188,52 @@ def _wall_tangents(prob, known, ox, oy, res, unknown, pts, pose, k):
 
 
 @nb.njit(cache=True)
+def _geometric_information(prob, known, ox, oy, res, unknown, pts, pose, k):
+    """(2, 2) point-to-line translation information of the scan at ``pose`` from the map's wall normals.
+
+    Each point on a mapped wall (interpolated probability above ``unknown``; observed, when
+    ``known`` is given) adds ``n n^T`` for the wall's normal n from :func:`_wall_tangent` (no
+    end-of-map scaling), weighted by the wall's straightness; a corner's or blob's point
+    (straightness near 0) adds the same in both axes, halved. A wall mapped thick by noisy ranges
+    is less straight, so a corridor of such walls keeps some information along its length (about
+    0.2 of the across information for three-cell-thick walls). The rotation is held (the yaw is the
+    gyro's, pulled to it by the matcher's prior): a handful of short wall pieces would otherwise
+    trade rotation for translation and look degenerate. Unlike the Gauss-Newton
+    information at the optimum, which is small for a point sitting on the smooth grid's crest, this
+    counts the walls the scan touches and which way they face (point-to-plane ICP's localizability
+    analysis, as in Tuna et al. 2023, "X-ICP").
+    """
+    H = np.zeros((2, 2))
+    n = pts.shape[0]
+    no_known = np.zeros((0, 0), np.uint8)
+    cs = math.cos(pose[2])
+    sn = math.sin(pose[2])
+    for i in range(n):
+        px = pts[i, 0]
+        py = pts[i, 1]
+        qx = cs * px - sn * py + pose[0]
+        qy = sn * px + cs * py + pose[1]
+        gx = (qx - ox) / res
+        gy = (qy - oy) / res
+        if known.shape[0] > 0:
+            kr = int(math.floor(gy))
+            kc = int(math.floor(gx))
+            if kr < 0 or kr >= known.shape[0] or kc < 0 or kc >= known.shape[1] or known[kr, kc] == 0:
+                continue
+        val, _, _ = bicubic(prob, gx, gy, unknown)
+        if val <= unknown:
+            continue
+        tx, ty, straight = _wall_tangent(prob, no_known, gx, gy, unknown, k)
+        # The normal (-ty, tx) weighted by the straightness, plus the isotropic rest.
+        iso = 0.5 * (1.0 - straight)
+        H[0, 0] += straight * ty * ty + iso
+        H[0, 1] -= straight * tx * ty
+        H[1, 1] += straight * tx * tx + iso
+    H[1, 0] = H[0, 1]
+    return H
+
+
+@nb.njit(cache=True)
 def _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, with_priors, walls):
     n = pts.shape[0]
     s = w_occ / math.sqrt(max(n, 1))
@@ -308,6 +354,8 @@ class MatchResult:
         information: (3, 3) Gauss-Newton information of the point terms alone (no priors).
         cost: final least-squares cost including priors.
         points_cost: the point terms' share of ``cost``; n_points: number of points.
+        geometric_information: (2, 2) point-to-line translation information from the map's wall normals at
+            ``pose`` (:func:`_geometric_information`), or None when not asked for.
     """
 
     pose: np.ndarray
@@ -316,6 +364,7 @@ class MatchResult:
     cost: float
     points_cost: float = float("nan")
     n_points: int = 0
+    geometric_information: np.ndarray | None = None
 
     def translation_covariance(self, min_sigma_m: float, max_sigma_m: float) -> np.ndarray:
         """(2, 2) covariance of the matched translation: sigma^2 H^-1 (rotation marginalised).
@@ -363,6 +412,7 @@ def match_least_squares(
     free_space_weight: float = 0.0,
     known: np.ndarray | None = None,
     wall_window: int = 0,
+    geometric_window: int = 0,
 ) -> MatchResult:
     """Refine a scan pose on the smooth grid (see module docstring).
 
@@ -381,6 +431,8 @@ def match_least_squares(
         wall_window: cells either side of a point over which the local wall is found; the
             gradient's component along it is scaled down (:func:`_wall_tangent`), except at ends
             the grid saw as free when ``known`` is given; 0 = off.
+        geometric_window: > 0 also returns the point-to-line information from the wall normals
+            found over this many cells either side of each point (degeneracy from the geometry).
     """
     pts = np.ascontiguousarray(points_xy, np.float64)
     free = np.zeros((0, 2)) if free_points_xy is None or free_space_weight <= 0 else free_points_xy
@@ -392,7 +444,30 @@ def match_least_squares(
         np.asarray(prior_pose, np.float64), float(occupied_space_weight), float(translation_weight),
         float(rotation_weight), int(max_iterations), int(wall_window),
     )
-    return MatchResult(pose, float(score), H, float(cost), float(cost_pts), len(pts))
+    geo = None
+    if geometric_window > 0:
+        geo = geometric_information(grid_prob, origin_xy, resolution_m, unknown_prob, pts, pose, geometric_window, known)
+    return MatchResult(pose, float(score), H, float(cost), float(cost_pts), len(pts), geo)
+
+
+def geometric_information(
+    grid_prob: np.ndarray,
+    origin_xy: np.ndarray,
+    resolution_m: float,
+    unknown_prob: float,
+    points_xy: np.ndarray,
+    pose: np.ndarray,
+    window: int,
+    known: np.ndarray | None = None,
+) -> np.ndarray:
+    """(2, 2) translation information of ``points_xy`` (scan frame) at ``pose`` from the grid's wall
+    normals, found over ``window`` cells either side of each point (:func:`_geometric_information`);
+    with ``known``, points in never-observed cells add nothing."""
+    kn = np.zeros((0, 0), np.uint8) if known is None else known
+    return _geometric_information(
+        grid_prob, kn, float(origin_xy[0]), float(origin_xy[1]), float(resolution_m), float(unknown_prob),
+        np.ascontiguousarray(points_xy, np.float64), np.asarray(pose, np.float64), int(window),
+    )
 
 
 def free_space_samples(
@@ -535,16 +610,32 @@ class Degeneracy:
 
 
 def analyse_degeneracy(information: np.ndarray, ratio_threshold: float) -> Degeneracy:
-    """Degeneracy of a match from its (3, 3) point-term information matrix (Zhang et al. 2016)."""
+    """Degeneracy of a match from its (3, 3) point-term information matrix (Zhang et al. 2016),
+    the rotation marginalised out; or from a (2, 2) translation information, the rotation held."""
     H = np.asarray(information, dtype=np.float64)
     htt = H[:2, :2]
-    if H[2, 2] > 1e-12:
+    if H.shape == (3, 3) and H[2, 2] > 1e-12:
         # Schur complement: information on translation with the rotation free to adjust.
         htt = htt - np.outer(H[:2, 2], H[2, :2]) / H[2, 2]
     evals, evecs = np.linalg.eigh(0.5 * (htt + htt.T))
     lo, hi = max(float(evals[0]), 0.0), float(evals[1])
     ratio = lo / hi if hi > 1e-12 else 0.0
     return Degeneracy(ratio, evecs[:, 0].copy(), ratio < ratio_threshold)
+
+
+def degeneracy_of(result: MatchResult, criterion: str, ratio_threshold: float) -> Degeneracy:
+    """Degeneracy of a match by ``criterion``: "gradient" (its Gauss-Newton information),
+    "geometric" (its wall normals; ``result`` must carry them), or "either" (degenerate when one of
+    the two says so; the direction is that of the lower ratio)."""
+    if criterion == "gradient":
+        return analyse_degeneracy(result.information, ratio_threshold)
+    if result.geometric_information is None:
+        raise ValueError(f"degeneracy criterion {criterion!r} needs the match's geometric information")
+    geo = analyse_degeneracy(result.geometric_information, ratio_threshold)
+    if criterion == "geometric":
+        return geo
+    grad = analyse_degeneracy(result.information, ratio_threshold)
+    return grad if grad.ratio < geo.ratio else geo
 
 
 def remap_along_degenerate(
