@@ -168,6 +168,24 @@ def _wall_tangent(prob, known, gx, gy, unknown, k):
     return tx, ty, damp
 
 
+@nb.njit(cache=True, inline="always")
+def _grid_xy(px, py, cs, sn, pose, ox, oy, res):
+    """Continuous grid coordinates of scan point (px, py) at ``pose`` (cs, sn: its yaw's cos, sin)."""
+    qx = cs * px - sn * py + pose[0]
+    qy = sn * px + cs * py + pose[1]
+    return (qx - ox) / res, (qy - oy) / res
+
+
+@nb.njit(cache=True, inline="always")
+def _unobserved(known, gx, gy):
+    """True where ``known`` is given (non-empty) and the cell at (gx, gy) was never observed."""
+    if known.shape[0] == 0:
+        return False
+    kr = int(math.floor(gy))
+    kc = int(math.floor(gx))
+    return kr < 0 or kr >= known.shape[0] or kc < 0 or kc >= known.shape[1] or known[kr, kc] == 0
+
+
 @nb.njit(cache=True)
 def _wall_tangents(prob, known, ox, oy, res, unknown, pts, pose, k):
     """(N, 3) :func:`_wall_tangent` of each point at ``pose`` (k = 0: an empty array, no projection)."""
@@ -178,9 +196,8 @@ def _wall_tangents(prob, known, ox, oy, res, unknown, pts, pose, k):
     cs = math.cos(pose[2])
     sn = math.sin(pose[2])
     for i in range(n):
-        qx = cs * pts[i, 0] - sn * pts[i, 1] + pose[0]
-        qy = sn * pts[i, 0] + cs * pts[i, 1] + pose[1]
-        tx, ty, damp = _wall_tangent(prob, known, (qx - ox) / res, (qy - oy) / res, unknown, k)
+        gx, gy = _grid_xy(pts[i, 0], pts[i, 1], cs, sn, pose, ox, oy, res)
+        tx, ty, damp = _wall_tangent(prob, known, gx, gy, unknown, k)
         out[i, 0] = tx
         out[i, 1] = ty
         out[i, 2] = damp
@@ -209,17 +226,9 @@ def _geometric_information(prob, known, ox, oy, res, unknown, pts, pose, k):
     cs = math.cos(pose[2])
     sn = math.sin(pose[2])
     for i in range(n):
-        px = pts[i, 0]
-        py = pts[i, 1]
-        qx = cs * px - sn * py + pose[0]
-        qy = sn * px + cs * py + pose[1]
-        gx = (qx - ox) / res
-        gy = (qy - oy) / res
-        if known.shape[0] > 0:
-            kr = int(math.floor(gy))
-            kc = int(math.floor(gx))
-            if kr < 0 or kr >= known.shape[0] or kc < 0 or kc >= known.shape[1] or known[kr, kc] == 0:
-                continue
+        gx, gy = _grid_xy(pts[i, 0], pts[i, 1], cs, sn, pose, ox, oy, res)
+        if _unobserved(known, gx, gy):
+            continue
         val, _, _ = bicubic(prob, gx, gy, unknown)
         if val <= unknown:
             continue
@@ -246,19 +255,13 @@ def _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_fre
     for i in range(n):
         px = pts[i, 0]
         py = pts[i, 1]
-        qx = cs * px - sn * py + pose[0]
-        qy = sn * px + cs * py + pose[1]
-        gx = (qx - ox) / res
-        gy = (qy - oy) / res
-        if known.shape[0] > 0:
-            kr = int(math.floor(gy))
-            kc = int(math.floor(gx))
-            if kr < 0 or kr >= known.shape[0] or kc < 0 or kc >= known.shape[1] or known[kr, kc] == 0:
-                # Never observed: no gradient (the frontier of a half-seen wall would pull the
-                # point back along the wall), but its misfit still counts in the residual scale.
-                score += unknown
-                cost += (s * (1.0 - unknown)) ** 2
-                continue
+        gx, gy = _grid_xy(px, py, cs, sn, pose, ox, oy, res)
+        if _unobserved(known, gx, gy):
+            # Never observed: no gradient (the frontier of a half-seen wall would pull the
+            # point back along the wall), but its misfit still counts in the residual scale.
+            score += unknown
+            cost += (s * (1.0 - unknown)) ** 2
+            continue
         val, dgx, dgy = bicubic(prob, gx, gy, unknown)
         if walls.shape[0] > 0:
             along = (dgx * walls[i, 0] + dgy * walls[i, 1]) * walls[i, 2]
@@ -282,9 +285,8 @@ def _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_fre
     for i in range(free_pts.shape[0]):
         px = free_pts[i, 0]
         py = free_pts[i, 1]
-        qx = cs * px - sn * py + pose[0]
-        qy = sn * px + cs * py + pose[1]
-        val, dgx, dgy = bicubic(prob, (qx - ox) / res, (qy - oy) / res, unknown)
+        gx, gy = _grid_xy(px, py, cs, sn, pose, ox, oy, res)
+        val, dgx, dgy = bicubic(prob, gx, gy, unknown)
         if val <= unknown:
             continue
         r_i = sf * (val - unknown)
