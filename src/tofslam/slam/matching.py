@@ -22,7 +22,9 @@
   Hessian without priors) and finds a translation direction the scan does not constrain (a
   corridor), following Zhang, Kaess & Singh 2016 ("On degeneracy of optimization-based state
   estimation problems"): the solution is then remapped onto the well-constrained directions and
-  the motion prior is kept along the degenerate one.
+  the motion prior is kept along the degenerate one. :func:`geometric_information` gives a second
+  view of the same question from the map's wall normals under the scan's points, and
+  :func:`degeneracy_of` picks the criterion (``matcher.degeneracy_from``).
 """
 
 from __future__ import annotations
