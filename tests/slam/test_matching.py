@@ -150,6 +150,23 @@ def test_geometric_degeneracy_follows_the_walls_a_scan_touches():
         assert 0.2 < deg.ratio < 0.5 and abs(abs(deg.direction_xy[0]) - 1.0) < 0.01
 
 
+def test_a_thick_walled_corridor_keeps_a_fifth_of_its_information_along_it():
+    # Two walls along x, one cell thick or three (as noisy ranges map them), 100 points on each:
+    # a 5 x 5 window over a three-cell-thick wall has second moments 2/3 across and 2 along, so
+    # its straightness is 2/3 and the isotropic rest 1/6 per axis: a ratio of exactly 0.2.
+    res = 0.05
+    for thickness, along, across in ((1, 0.0, 200.0), (3, 200.0 / 6, 200.0 * (2 / 3 + 1 / 6))):
+        prob = np.full((60, 400), 0.2, np.float32)
+        prob[10:10 + thickness] = 0.9
+        prob[50:50 + thickness] = 0.9
+        ys = [(10 + thickness / 2) * res, (50 + thickness / 2) * res]
+        pts = np.array([[x, y] for x in np.arange(5.0, 14.95, 0.1) for y in ys])
+        H = geometric_information(prob, np.zeros(2), res, 0.5, pts, np.zeros(3), 2)
+        np.testing.assert_allclose(H, [[along, 0.0], [0.0, across]], atol=1e-6)
+        deg = analyse_degeneracy(H, 0.1)
+        assert abs(deg.ratio - along / across) < 1e-9 and abs(abs(deg.direction_xy[0]) - 1.0) < 1e-9
+
+
 def test_either_criterion_takes_the_weaker_of_the_two():
     # Gradient information weak along y (ratio 0.05), the wall normals weak along x (ratio 0.5).
     res = MatchResult(np.zeros(3), 0.8, np.diag([1.0, 0.05, 0.0]), 0.0, geometric_information=np.diag([0.5, 1.0]))
