@@ -51,6 +51,7 @@ from tofslam.slam.imu import AttitudeTrack
 from tofslam.slam.ins import InertialNavigator
 from tofslam.slam.motion import HorizontalKalman, YawBiasEstimator
 from tofslam.slam.matching import (
+    GEOMETRIC_CRITERIA,
     degeneracy_of,
     free_space_samples,
     match_correlative,
@@ -561,7 +562,7 @@ class LocalTrajectoryBuilder:
                 g.match, g.origin_xy, g.resolution_m, g.unknown_prob, pts, init, pred,
                 m.occupied_space_weight, m.translation_weight, m.rotation_weight, m.max_iterations,
                 free_pts, m.free_space_weight, g.known if m.skip_unknown else None, m.wall_window_cells,
-                max(m.wall_window_cells, 2) if m.degeneracy_from in ("geometric", "either") else 0,
+                max(m.wall_window_cells, 2) if m.degeneracy_from in GEOMETRIC_CRITERIA else 0,
             )
             deg = degeneracy_of(res, m.degeneracy_from, m.degeneracy_ratio)
             match_cov = res.translation_covariance(m.position_sigma_m, cfg.pose_graph.degenerate_sigma_m)

@@ -627,12 +627,18 @@ def analyse_degeneracy(information: np.ndarray, ratio_threshold: float) -> Degen
     return Degeneracy(ratio, evecs[:, 0].copy(), ratio < ratio_threshold)
 
 
+# The degeneracy criteria that read the wall normals (a match must be asked for them).
+GEOMETRIC_CRITERIA = frozenset({"geometric", "either"})
+
+
 def degeneracy_of(result: MatchResult, criterion: str, ratio_threshold: float) -> Degeneracy:
     """Degeneracy of a match by ``criterion``: "gradient" (its Gauss-Newton information),
     "geometric" (its wall normals; ``result`` must carry them), or "either" (degenerate when one of
     the two says so; the direction is that of the lower ratio)."""
     if criterion == "gradient":
         return analyse_degeneracy(result.information, ratio_threshold)
+    if criterion not in GEOMETRIC_CRITERIA:
+        raise ValueError(f"unknown degeneracy criterion {criterion!r}")
     if result.geometric_information is None:
         raise ValueError(f"degeneracy criterion {criterion!r} needs the match's geometric information")
     geo = analyse_degeneracy(result.geometric_information, ratio_threshold)
