@@ -10,7 +10,10 @@ error (the tracker's pose before the pose graph; thesis first-pose compensation,
 frame) changed most: the drift, the local error at both ends and the final (pose-graph) one, the
 share of the drift made between degenerate nodes, the mean innovation (match minus prediction)
 along the drift ("match-led" > 0: the matches pulled the pose the way it drifted), points per
-match and flagged share (tofslam.evaluate.drift). ``--nodes 12:27`` also prints every EVERY-th
+match and flagged share (tofslam.evaluate.drift); and the heading error made since the start (RMS
+and worst) of the local and of the final trajectory: where the local one is far off and the final
+one close, the gyro's bias turned the local maps and the loop closures turned them back; the
+other way round, the closures bent a good heading. ``--nodes 12:27`` also prints every EVERY-th
 matched node in that span: the local, match and prediction errors in cm. ``--png`` writes
 RUN/drift.png: the local and final errors per axis over time with the stretches shaded.
 """
@@ -18,6 +21,7 @@ RUN/drift.png: the local and final errors per axis over time with the stretches 
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 from pathlib import Path
 
@@ -36,6 +40,11 @@ def _span(text: str) -> tuple[float, float]:
     if not b > a:
         raise argparse.ArgumentTypeError(f"'{text}': TO must be after FROM")
     return a, b
+
+
+def _rms_worst_deg(err_rad: np.ndarray) -> str:
+    return (f"RMS {math.degrees(float(np.sqrt(np.mean(err_rad**2)))):.2f} deg "
+            f"(worst {math.degrees(float(np.abs(err_rad).max())):.2f})")
 
 
 def _plot(run: Path, a: DriftAnatomy) -> Path:
@@ -84,6 +93,8 @@ def main(argv: list[str] | None = None) -> int:
         done += 1
         print(f"{run.name}: local error at the end {np.linalg.norm(a.error_xy[-1]) * 100:.1f} cm, "
               f"final {np.linalg.norm(a.final_error_xy[-1]) * 100:.1f} cm")
+        print(f"  heading against the truth since the start: local {_rms_worst_deg(a.yaw_error_rad)}, "
+              f"final {_rms_worst_deg(a.final_yaw_error_rad)}")
         print(f"  {'stretch s':>13s} {'drift cm':>8s} {'local cm':>13s} {'final cm':>13s} {'degen %':>7s} "
               f"{'match-led cm':>12s} {'points':>6s} {'flagged %':>9s}")
         for s in a.stretches:

@@ -17,7 +17,7 @@ def _to_local(xy):
     return xy @ R.T + SHIFT
 
 
-def _write(tmp_path, final_drift=False, led=0.01):
+def _write(tmp_path, final_drift=False, led=0.01, yaw_rate=0.0):
     """Truth: 0.5 m/s along x for 20 s, a node every 0.2 s. Local poses drift 10 cm/s along y
     from 8 to 12 s (degenerate nodes there); the matches sit ``led`` ahead of the local pose
     along the drift and the predictions ``led`` behind it. The final poses are the truth, or
@@ -28,7 +28,7 @@ def _write(tmp_path, final_drift=False, led=0.01):
     in_drift = (t > 8.0) & (t <= 12.0 + 1e-9)
     lead = np.where(in_drift[:, None], [0.0, led], 0.0)
     local, match, pred = _to_local(truth + drift), _to_local(truth + drift + lead), _to_local(truth + drift - lead)
-    yaw = np.full(len(t), TH)
+    yaw = TH + yaw_rate * t  # the local heading turning at yaw_rate against the truth's (held at 0)
     lines = [HEADER]
     for k in range(len(t)):
         cov = "1e-4,0,1e-4,1e-4"
@@ -78,6 +78,16 @@ def test_matches_that_pull_back_are_not_match_led_and_the_graph_keeps_the_drift(
     assert len(b.stretches) == 1 and b.stretches[0].drift_m == pytest.approx(0.4, abs=1e-6)
 
 
+def test_the_heading_error_is_the_turn_made_since_the_first_pose(tmp_path):
+    # The local heading turns at 0.5 deg/s against the truth (10 deg over the 20 s); the final one
+    # holds the 30 deg offset of its frame, which the first-pose compensation takes out.
+    rate = np.radians(0.5)
+    a = drift_anatomy(_write(tmp_path, yaw_rate=rate), window_s=4.0, top=3)
+    assert a.yaw_error_rad == pytest.approx(rate * a.t_s, abs=1e-6)
+    assert np.abs(a.final_yaw_error_rad).max() < 1e-5
+    assert a.yaw_error_rad[-1] == pytest.approx(np.radians(10.0), abs=1e-6)
+
+
 def test_bad_input_names_the_file(tmp_path):
     with pytest.raises(EvaluationError, match="quality.csv: missing"):
         drift_anatomy(tmp_path)
@@ -104,6 +114,7 @@ def test_the_benchmark_prints_the_stretch_and_draws_it(tmp_path, capsys):
     out = capsys.readouterr().out
     assert "     8.0-  12.0     40.0    0.0-> 40.0    0.0->  0.0     100" in out
     assert "    12.00     0.0    40.0     0.0    41.0       0.0      39.0" in out
+    assert "heading against the truth since the start: local RMS 0.00 deg (worst 0.00), final RMS 0.00 deg" in out
     assert (run / "drift.png").is_file()
     assert mod.main([str(run), "--window", "0"]) == 2
     assert mod.main([str(tmp_path / "nothing")]) == 2

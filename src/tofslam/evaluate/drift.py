@@ -36,8 +36,8 @@ import numpy as np
 
 from tofslam.errors import EvaluationError
 from tofslam.evaluate.consistency import MATCHES_FILE, TRUTH_FILE, _read_matches
-from tofslam.evaluate.thesis import OffsetCompensation
-from tofslam.geometry import Trajectory
+from tofslam.evaluate.thesis import OffsetCompensation, wrap_angle_rad
+from tofslam.geometry import Trajectory, ypr_from_wxyz
 from tofslam.io.tum import parse_stamp_ns, read_tum
 
 QUALITY_FILE = "quality.csv"
@@ -85,6 +85,10 @@ class DriftAnatomy:
             minus truth (NaN without predictions).
         final_t_s: (N,) every node's seconds; final_error_xy: (N, 2) final pose minus truth.
         stretches: the worst stretches of the local trajectory, largest drift first.
+        yaw_error_rad: (M,) the local heading minus the truth's, final_yaw_error_rad: (N,) the final
+            one's, both after the same first-pose compensation (so the heading error made since the
+            start), wrapped to [-pi, pi). The local heading is the gyro's wherever a scan cannot see a
+            slow turn; the pose graph's is what the loop closures made of it.
     """
 
     t_s: np.ndarray
@@ -94,6 +98,8 @@ class DriftAnatomy:
     final_t_s: np.ndarray
     final_error_xy: np.ndarray
     stretches: list[DriftStretch]
+    yaw_error_rad: np.ndarray
+    final_yaw_error_rad: np.ndarray
 
 
 def _final_poses(path: Path) -> tuple[np.ndarray, np.ndarray]:
@@ -110,6 +116,11 @@ def _final_poses(path: Path) -> tuple[np.ndarray, np.ndarray]:
         except ValueError:
             raise EvaluationError(f"{path}: line {line_no}: x, y, yaw '{r['x']}, {r['y']}, {r['yaw']}' are not numbers") from None
     return stamps, np.array(vals)
+
+
+def _yaw_error(estimate: Trajectory, truth: Trajectory) -> np.ndarray:
+    """Heading of ``estimate`` minus that of ``truth`` (same stamps), wrapped to [-pi, pi)."""
+    return wrap_angle_rad(ypr_from_wxyz(estimate.quats_wxyz)[:, 0] - ypr_from_wxyz(truth.quats_wxyz)[:, 0])
 
 
 def _as_trajectory(stamps_ns: np.ndarray, x: np.ndarray, y: np.ndarray, yaw: np.ndarray) -> Trajectory:
@@ -200,9 +211,12 @@ def drift_anatomy(run_dir: Path, window_s: float = 5.0, top: int = 3) -> DriftAn
     final = _as_trajectory(f_stamps[f_keep], *f_pose[f_keep].T)
     f_err = (OffsetCompensation.from_first_poses(final, f_gt).apply(final).positions_xyz[:, :2]
              - f_gt.positions_xyz[:, :2])
+    f_comp = OffsetCompensation.from_first_poses(final, f_gt)
+    yaw_err = _yaw_error(comp.apply(local), gt)
+    f_yaw_err = _yaw_error(f_comp.apply(final), f_gt)
     t0 = f_stamps[f_keep][0]
     t = (c["stamp_ns"] - t0) * 1e-9
     f_t = (f_stamps[f_keep] - t0) * 1e-9
     stretches = _stretches(t, err, m_err - p_err, c["degenerate"], c["n_points"], c["flagged"], f_t, f_err,
                            window_s, top)
-    return DriftAnatomy(t, err, m_err, p_err, f_t, f_err, stretches)
+    return DriftAnatomy(t, err, m_err, p_err, f_t, f_err, stretches, yaw_err, f_yaw_err)
