@@ -125,6 +125,7 @@ pose_graph:
   degenerate_sigma_m: 0.5
   odometry_translation_sigma_m: 0.1
   odometry_rotation_sigma_deg: 0.5
+  heading_drift_min_span_s: 30.0
   untied_intra_sigma_m: 0.5
   max_iterations: 50
 output:

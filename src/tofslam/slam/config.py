@@ -443,6 +443,18 @@ class PoseGraphConfig(StrictModel):
     degenerate_sigma_m: float = Field(0.5, gt=0.0, description="along a degenerate direction, intra constraints are this loose")
     odometry_translation_sigma_m: float = Field(0.1, gt=0.0, description="between consecutive nodes, per node")
     odometry_rotation_sigma_deg: float = Field(0.5, gt=0.0, description="gyro yaw between consecutive nodes")
+    heading_drift_min_span_s: float | None = Field(
+        30.0, gt=0.0,
+        description="after each optimization, fit the rate at which the loop closures turned the local heading (optimized "
+                    "minus local yaw over all nodes, once they span this long and a closure ties a node to a submap "
+                    "finished loop_closure.conflict_min_age_s before it) and take it out of the intra-submap and "
+                    "odometry yaw constraints of the next one: a z-gyro bias the navigator missed turns the local "
+                    "trajectory at that rate, and a sparse scan cannot see it within a submap (null = off). Measured "
+                    "on the multizone rows, cumulated RMS summed (capped at 3 m): thesis-2d-physical seeds 0-2 746 -> "
+                    "693 cm, held-out seeds 3-4 827 -> 714 cm; thesis-2d seeds 0-2 395 -> 392 cm (thesis-b no longer "
+                    "lost at seed 0), thesis-b held-out seeds 3-5 98 -> 98 cm; office-c seeds 0-4 2479 -> 2356 cm, "
+                    "tracked 15 -> 17 of 30",
+    )
     untied_intra_sigma_m: float | None = Field(
         0.5, gt=0.0,
         description="in the run's last optimization, the intra-submap constraints of the nodes the end of the run "
@@ -529,6 +541,10 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         "matcher": {"translation_weight": 1.0, "rotation_weight": 10.0, "low_score": 0.5, "skip_unknown": False,
                     "degeneracy_ratio": 0.05, "degeneracy_from": "gradient"},
         "loop_closure": {"min_score": 0.65, "optimize_every_n_nodes": 90},
+        # The heading drift taken out of the pose graph's yaw (the multizone default) measured no
+        # gain here: thesis-a's dense row summed over seeds 0-2 23 -> 25 cm (thesis model), 23 -> 24
+        # cm (physical), 50 -> 47 cm at the physical held-out seeds 3-4.
+        "pose_graph": {"heading_drift_min_span_s": None},
     },
     "sparse": {
         # A dozen readings per cycle: the multizone grid settings measured best (a coarser grid,
@@ -553,6 +569,10 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         # sensor: 1x1 and 2x2 summed over seeds 0-2, 107 -> 113 cm (thesis-2d), 317 -> 340 cm (physical).
         "matcher": {"translation_weight": 2.0, "keep_matched_position": False, "position_sigma_m": 0.002,
                     "degeneracy_from": "gradient"},
+        # Nor the heading drift taken out of the pose graph's yaw: a dozen readings per cycle make
+        # noisy closures, and the fitted drift with them (1x1 and 2x2 summed over seeds 0-2: 107 ->
+        # 123 cm with the thesis model, 317 -> 342 cm physical; held-out physical 159 -> 152 cm).
+        "pose_graph": {"heading_drift_min_span_s": None},
     },
 }
 

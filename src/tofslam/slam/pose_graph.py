@@ -44,6 +44,7 @@ import numpy as np
 
 from tofslam.slam.branch_and_bound import PrecomputedGrids, branch_and_bound_match
 from tofslam.slam.config import SlamConfig
+from tofslam.slam.diagnostics import heading_drift
 from tofslam.slam.grid import logit
 from tofslam.slam.local_builder import UNCERTAIN_FLAGS, Node, Submap, compose, inverse, rot2, wrap_angle
 from tofslam.slam.matching import match_least_squares
@@ -127,6 +128,9 @@ class PoseGraph:
         self._submaps: list[Submap] = []
         self._viewpoint_cache: dict[int, tuple[tuple[int, int], np.ndarray]] = {}
         self._searched: set[tuple[int, int]] = set()  # (node, submap) pairs searched already
+        # The local heading's drift rate the closures measured (pose_graph.heading_drift_min_span_s),
+        # taken out of the intra-submap and odometry yaw; 0 until measured.
+        self.heading_drift_rad_s = 0.0
 
     # -- bookkeeping --------------------------------------------------------------------------
     def _local_to_global(self, submap_index: int) -> np.ndarray:
@@ -252,6 +256,13 @@ class PoseGraph:
         the robust kernel overruled the others)."""
         ok = self.closure_residuals() <= self.cfg.loop_closure.verified_max_residual_m
         return [c for c, good in zip(self.closures, ok) if good]
+
+    def anchors(self) -> set[int]:
+        """Nodes with an accepted closure against a submap finished at least
+        ``loop_closure.conflict_min_age_s`` before them: tied to the map from before, not to their
+        own recent past."""
+        age = self.cfg.loop_closure.conflict_min_age_s
+        return {c.node for c in self.accepted_closures() if (self._age_s(c.node, c.submap) or 0.0) >= age}
 
     def mark_unverified(self) -> int:
         """Flag 'unverified' the nodes after long low-quality stretches until a closure re-anchors them.
@@ -423,8 +434,7 @@ class PoseGraph:
         nodes = self._nodes
         if lc.open_drift_m <= 0 or not nodes:
             return 0
-        anchors = {c.node for c in self.accepted_closures()
-                   if (self._age_s(c.node, c.submap) or 0.0) >= lc.conflict_min_age_s}
+        anchors = self.anchors()
         travel = 0.0
         n_flagged = 0
         for prev, nd in zip([None] + nodes[:-1], nodes):
@@ -451,9 +461,16 @@ class PoseGraph:
             d = rot2(-n.pose_local[2]) @ n.degenerate_dir
             cov[:2, :2] += max(pg.degenerate_sigma_m**2 - translation_sigma_m**2, 0.0) * np.outer(d, d)
         noise = gtsam.noiseModel.Gaussian.Covariance(cov)
-        return [gtsam.BetweenFactorPose2(_S(k), _X(n.index),
-                                         _p2(compose(inverse(self._submaps[k].origin_pose), n.pose_local)), noise)
-                for k in n.submaps]
+        out = []
+        for k in n.submaps:
+            rel = compose(inverse(self._submaps[k].origin_pose), n.pose_local)
+            # The submap's frame is the local one moved to its origin (yaw 0): a node's heading in it
+            # carries the drift since the start, the submap's own variable the part up to its first node.
+            ids = self._submaps[k].node_ids
+            if ids:
+                rel[2] -= self.heading_drift_rad_s * (n.stamp_ns - self._nodes[ids[0]].stamp_ns) * 1e-9
+            out.append(gtsam.BetweenFactorPose2(_S(k), _X(n.index), _p2(rel), noise))
+        return out
 
     def optimize(self, loosen: frozenset[int] = frozenset()) -> None:
         """Build the factor graph from all constraints and optimize it (updates global poses).
@@ -501,6 +518,7 @@ class PoseGraph:
             f = self._odometry_factors.get((a.index, b.index))
             if f is None:
                 rel = compose(inverse(a.pose_local), b.pose_local)
+                rel[2] -= self.heading_drift_rad_s * (b.stamp_ns - a.stamp_ns) * 1e-9
                 f = self._odometry_factors[(a.index, b.index)] = gtsam.BetweenFactorPose2(_X(a.index), _X(b.index), _p2(rel), odo)
             graph.add(f)
         lc = cfg.loop_closure
@@ -518,3 +536,23 @@ class PoseGraph:
         for n in nodes:
             self.node_global[n.index] = _arr(result.atPose2(_X(n.index)))
         self.n_optimizations += 1
+        self._measure_heading_drift()
+
+    def _measure_heading_drift(self) -> None:
+        """Refit :attr:`heading_drift_rad_s` on the optimized graph (see ``pose_graph.heading_drift_min_span_s``).
+
+        The optimized heading minus the local one falls at the local drift's rate where closures hold
+        the graph to the map; the factors already carry the last estimate taken out, so the slope is
+        measured against the local poses themselves and replaces it (a fixed point, not a sum).
+        """
+        span = self.cfg.pose_graph.heading_drift_min_span_s
+        nodes = self._nodes
+        if span is None or len(nodes) < 3 or (nodes[-1].stamp_ns - nodes[0].stamp_ns) * 1e-9 < span or not self.anchors():
+            return
+        d = heading_drift(np.array([n.stamp_ns for n in nodes], np.int64), np.array([n.pose_local[2] for n in nodes]),
+                          np.array([self.node_global[n.index][2] for n in nodes]))
+        if d is None:
+            return
+        self.heading_drift_rad_s = -d.rate_rad_s
+        self._intra_factors.clear()  # built with the old rate
+        self._odometry_factors.clear()
