@@ -209,9 +209,8 @@ def drift_anatomy(run_dir: Path, window_s: float = 5.0, top: int = 3) -> DriftAn
     f_stamps, f_pose = _final_poses(qpath)
     f_keep, f_gt = with_truth(f_stamps)
     final = _as_trajectory(f_stamps[f_keep], *f_pose[f_keep].T)
-    f_err = (OffsetCompensation.from_first_poses(final, f_gt).apply(final).positions_xyz[:, :2]
-             - f_gt.positions_xyz[:, :2])
     f_comp = OffsetCompensation.from_first_poses(final, f_gt)
+    f_err = f_comp.apply(final).positions_xyz[:, :2] - f_gt.positions_xyz[:, :2]
     yaw_err = _yaw_error(comp.apply(local), gt)
     f_yaw_err = _yaw_error(f_comp.apply(final), f_gt)
     t0 = f_stamps[f_keep][0]

@@ -11,6 +11,10 @@ Variables are the 2D poses of trajectory nodes and of submaps (``gtsam.Pose2``).
   (``gtsam.noiseModel.Robust``) so a wrong closure cannot pull the map apart;
 * a prior on the first submap to fix the gauge.
 
+With ``pose_graph.heading_drift_min_span_s`` the intra-submap and odometry yaw lose the drift
+rate the last optimization measured (:meth:`PoseGraph._measure_heading_drift`): a z-gyro bias the
+navigator missed turns the local trajectory, and only the closures can see it.
+
 Optimized with gtsam's Levenberg-Marquardt on the whole graph (a few hundred nodes). At the end,
 :meth:`PoseGraph.mark_map_conflicts` flags the nodes whose hits fall in space older submaps saw
 as free (a drifted pose agrees with the local map built from it, not with an earlier map of the
