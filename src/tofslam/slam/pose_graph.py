@@ -61,6 +61,13 @@ CONFLICT_MIN_HITS = 5
 """A node's map conflict is judged only when older submaps observed at least this many of its hits."""
 
 
+def _less_yaw(rel: np.ndarray, rate_rad_s: float, dt_ns: int) -> np.ndarray:
+    """``rel`` with the heading drift over ``dt_ns`` taken out of its yaw (a copy)."""
+    out = rel.copy()
+    out[2] -= rate_rad_s * dt_ns * 1e-9
+    return out
+
+
 @nb.njit(cache=True)
 def _min_sq_distance(points: np.ndarray, x: float, y: float) -> float:
     """Smallest squared distance from (x, y) to the (M, 2) ``points`` (inf when empty). Compiled:
@@ -125,10 +132,10 @@ class PoseGraph:
         self.n_optimizations = 0
         self._nodes: list[Node] = []
         # Each node's factors to its submaps and to the node before it depend only on poses that
-        # never change once made (local poses, submap origins): built once, reused by every
-        # optimization (the graph is rebuilt 20-odd times a flight).
-        self._intra_factors: dict[int, tuple[tuple[int, ...], list]] = {}
-        self._odometry_factors: dict[tuple[int, int], object] = {}
+        # never change once made (local poses, submap origins) and on the heading drift taken out:
+        # built once, rebuilt only when that rate changed (the graph is rebuilt 20-odd times a flight).
+        self._intra_factors: dict[int, tuple] = {}
+        self._odometry_factors: dict[tuple[int, int], tuple] = {}
         self._submaps: list[Submap] = []
         self._viewpoint_cache: dict[int, tuple[tuple[int, int], np.ndarray]] = {}
         self._searched: set[tuple[int, int]] = set()  # (node, submap) pairs searched already
@@ -456,25 +463,29 @@ class PoseGraph:
         """Indices of the nodes carrying an end-of-run flag (:data:`END_OF_RUN_FLAGS`)."""
         return frozenset(nd.index for nd in self._nodes if any(f in END_OF_RUN_FLAGS for f in nd.flags))
 
-    def _intra(self, n: Node, translation_sigma_m: float) -> list:
-        """The node's factors to its submaps (its pose in each submap's frame, from local SLAM)."""
+    def _intra_parts(self, n: Node, translation_sigma_m: float) -> tuple[object, list[tuple[int, np.ndarray, int]]]:
+        """The noise of the node's factors to its submaps and, per submap, (index, the node's pose in
+        its frame from local SLAM, nanoseconds since the submap's first node)."""
         pg = self.cfg.pose_graph
         r_i = math.radians(pg.intra_rotation_sigma_deg)
         cov = np.diag([translation_sigma_m**2, translation_sigma_m**2, r_i**2])
         if n.degenerate:
             d = rot2(-n.pose_local[2]) @ n.degenerate_dir
             cov[:2, :2] += max(pg.degenerate_sigma_m**2 - translation_sigma_m**2, 0.0) * np.outer(d, d)
-        noise = gtsam.noiseModel.Gaussian.Covariance(cov)
-        out = []
+        parts = []
         for k in n.submaps:
-            rel = compose(inverse(self._submaps[k].origin_pose), n.pose_local)
-            # The submap's frame is the local one moved to its origin (yaw 0): a node's heading in it
-            # carries the drift since the start, the submap's own variable the part up to its first node.
             ids = self._submaps[k].node_ids
-            if ids:
-                rel[2] -= self.heading_drift_rad_s * (n.stamp_ns - self._nodes[ids[0]].stamp_ns) * 1e-9
-            out.append(gtsam.BetweenFactorPose2(_S(k), _X(n.index), _p2(rel), noise))
-        return out
+            dt_ns = n.stamp_ns - self._nodes[ids[0]].stamp_ns if ids else 0
+            parts.append((k, compose(inverse(self._submaps[k].origin_pose), n.pose_local), dt_ns))
+        return gtsam.noiseModel.Gaussian.Covariance(cov), parts
+
+    def _intra(self, n: Node, parts: tuple[object, list[tuple[int, np.ndarray, int]]]) -> list:
+        """The node's factors to its submaps. The submap's frame is the local one moved to its origin
+        (yaw 0): a node's heading in it carries the drift since the start, the submap's own variable
+        the part up to its first node; the drift after that comes out here."""
+        noise, rels = parts
+        return [gtsam.BetweenFactorPose2(_S(k), _X(n.index), _p2(_less_yaw(rel, self.heading_drift_rad_s, dt_ns)), noise)
+                for k, rel, dt_ns in rels]
 
     def optimize(self, loosen: frozenset[int] = frozenset()) -> None:
         """Build the factor graph from all constraints and optimize it (updates global poses).
@@ -504,14 +515,20 @@ class PoseGraph:
                                              gtsam.noiseModel.Isotropic.Sigma(3, 1e-6)))
         s_i = pg.intra_translation_sigma_m
         loose = max(s_i, pg.untied_intra_sigma_m) if pg.untied_intra_sigma_m is not None else None
+        rate = self.heading_drift_rad_s
         for n in nodes:
             if loose is not None and n.index in loosen:
-                factors = self._intra(n, loose)
+                factors = self._intra(n, self._intra_parts(n, loose))
             else:
+                # (submaps, parts, drift rate, factors): the parts never change once the node is
+                # made; the factors are rebuilt only when the drift rate taken out changed.
                 cached = self._intra_factors.get(n.index)
                 if cached is None or cached[0] != tuple(n.submaps):
-                    cached = self._intra_factors[n.index] = (tuple(n.submaps), self._intra(n, s_i))
-                factors = cached[1]
+                    parts = self._intra_parts(n, s_i)
+                    cached = self._intra_factors[n.index] = (tuple(n.submaps), parts, rate, self._intra(n, parts))
+                elif cached[2] != rate:
+                    cached = self._intra_factors[n.index] = (cached[0], cached[1], rate, self._intra(n, cached[1]))
+                factors = cached[3]
             for f in factors:
                 graph.add(f)
         odo = gtsam.noiseModel.Diagonal.Sigmas(
@@ -519,12 +536,13 @@ class PoseGraph:
                       math.radians(pg.odometry_rotation_sigma_deg)])
         )
         for a, b in zip(nodes[:-1], nodes[1:]):
-            f = self._odometry_factors.get((a.index, b.index))
-            if f is None:
-                rel = compose(inverse(a.pose_local), b.pose_local)
-                rel[2] -= self.heading_drift_rad_s * (b.stamp_ns - a.stamp_ns) * 1e-9
-                f = self._odometry_factors[(a.index, b.index)] = gtsam.BetweenFactorPose2(_X(a.index), _X(b.index), _p2(rel), odo)
-            graph.add(f)
+            cached = self._odometry_factors.get((a.index, b.index))  # (relative pose, ns, rate, factor)
+            if cached is None or cached[2] != rate:
+                rel, dt_ns = (cached[0], cached[1]) if cached else (compose(inverse(a.pose_local), b.pose_local),
+                                                                    b.stamp_ns - a.stamp_ns)
+                f = gtsam.BetweenFactorPose2(_X(a.index), _X(b.index), _p2(_less_yaw(rel, rate, dt_ns)), odo)
+                cached = self._odometry_factors[(a.index, b.index)] = (rel, dt_ns, rate, f)
+            graph.add(cached[3])
         lc = cfg.loop_closure
         base = gtsam.noiseModel.Diagonal.Sigmas(
             np.array([lc.translation_sigma_m, lc.translation_sigma_m, math.radians(lc.rotation_sigma_deg)])
@@ -557,6 +575,4 @@ class PoseGraph:
                           np.array([self.node_global[n.index][2] for n in nodes]))
         if d is None:
             return
-        self.heading_drift_rad_s = -d.rate_rad_s
-        self._intra_factors.clear()  # built with the old rate
-        self._odometry_factors.clear()
+        self.heading_drift_rad_s = -d.rate_rad_s  # the cached factors with the old rate are rebuilt
