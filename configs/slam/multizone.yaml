@@ -126,6 +126,7 @@ pose_graph:
   odometry_translation_sigma_m: 0.1
   odometry_rotation_sigma_deg: 0.5
   heading_drift_min_span_s: 30.0
+  heading_drift_from_closures: false
   untied_intra_sigma_m: 0.5
   max_iterations: 50
 output:

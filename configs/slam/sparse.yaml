@@ -121,11 +121,12 @@ loop_closure:
   open_drift_m: 8.0
 pose_graph:
   intra_translation_sigma_m: 0.05
-  intra_rotation_sigma_deg: 1.0
+  intra_rotation_sigma_deg: 0.3
   degenerate_sigma_m: 0.5
   odometry_translation_sigma_m: 0.1
-  odometry_rotation_sigma_deg: 0.5
-  heading_drift_min_span_s: null
+  odometry_rotation_sigma_deg: 0.05
+  heading_drift_min_span_s: 30.0
+  heading_drift_from_closures: true
   untied_intra_sigma_m: 0.5
   max_iterations: 50
 output:

@@ -455,6 +455,13 @@ class PoseGraphConfig(StrictModel):
                     "lost at seed 0), thesis-b held-out seeds 3-5 98 -> 98 cm; office-c seeds 0-4 2479 -> 2356 cm, "
                     "tracked 15 -> 17 of 30",
     )
+    heading_drift_from_closures: bool = Field(
+        False,
+        description="with heading_drift_min_span_s: add the drift rate left in the accepted closures' yaw residuals "
+                    "(slope over the time from each closure's submap to its node) to the slope of optimized minus "
+                    "local yaw; stiff intra/odometry yaw keep the graph from bending the drift out, so that slope "
+                    "alone sees only part of it",
+    )
     untied_intra_sigma_m: float | None = Field(
         0.5, gt=0.0,
         description="in the run's last optimization, the intra-submap constraints of the nodes the end of the run "
@@ -569,10 +576,19 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         # sensor: 1x1 and 2x2 summed over seeds 0-2, 107 -> 113 cm (thesis-2d), 317 -> 340 cm (physical).
         "matcher": {"translation_weight": 2.0, "keep_matched_position": False, "position_sigma_m": 0.002,
                     "degeneracy_from": "gradient"},
-        # Nor the heading drift taken out of the pose graph's yaw: a dozen readings per cycle make
-        # noisy closures, and the fitted drift with them (1x1 and 2x2 summed over seeds 0-2: 107 ->
-        # 123 cm with the thesis model, 317 -> 342 cm physical; held-out physical 159 -> 152 cm).
-        "pose_graph": {"heading_drift_min_span_s": None},
+        # A dozen readings per cycle make noisy closures, whose yaw turned the graph's heading away
+        # from the local one (13 x 2x2 at held-out seed 4: 0.29 deg RMS local, 0.96 deg optimized):
+        # the heading follows the gyro here (intra-submap yaw 0.3 deg, odometry 0.05 deg, against
+        # 1 and 0.5), with the drift the closures measure taken out and its rate taken from their
+        # yaw residuals too (the stiff graph keeps the local heading's shape, so the slope of
+        # optimized minus local yaw alone sees a part of it). Measured (tofslam study, 1x1 and 2x2
+        # rows, cumulated RMS summed): thesis-2d seeds 0-2 107 -> 104 cm, held-out 3-4 79 -> 68 cm
+        # (targets 2 -> 4 of 4); thesis-2d-physical seeds 0-2 317 -> 307 cm, held-out 3-4 159 ->
+        # 140 cm. The stiff yaw alone, without the drift: 103, 69, 310, 201 cm (1x1 lost at seed 4);
+        # 0.15 / 0.02 deg with the drift: 107, 71, 298, 140 cm. Taking out the drift alone (the
+        # multizone default) measured worse here: 107 -> 123 cm (thesis-2d), 317 -> 342 cm (physical).
+        "pose_graph": {"intra_rotation_sigma_deg": 0.3, "odometry_rotation_sigma_deg": 0.05,
+                       "heading_drift_from_closures": True},
     },
 }
 

@@ -575,4 +575,26 @@ class PoseGraph:
                           np.array([self.node_global[n.index][2] for n in nodes]))
         if d is None:
             return
-        self.heading_drift_rad_s = -d.rate_rad_s  # the cached factors with the old rate are rebuilt
+        rate = -d.rate_rad_s
+        if self.cfg.pose_graph.heading_drift_from_closures:
+            rate += self._closure_yaw_drift()
+        self.heading_drift_rad_s = rate  # the cached factors with the old rate are rebuilt
+
+    def _closure_yaw_drift(self) -> float:
+        """The drift rate (rad/s) the optimized graph still owes its accepted closures.
+
+        Where the intra-submap and odometry yaw are stiff, the graph keeps the local heading's shape
+        and the slope of optimized minus local yaw holds only the part of the drift the closures
+        could bend out. The rest stays in the closures' yaw residuals, in proportion to the time
+        from the submap's first node to the closing node: a least-squares slope through the origin.
+        """
+        num = den = 0.0
+        for c in self.accepted_closures():
+            ids = self._submaps[c.submap].node_ids
+            if not ids:
+                continue
+            dt = (self._nodes[c.node].stamp_ns - self._nodes[ids[0]].stamp_ns) * 1e-9
+            residual = wrap_angle(float(c.relative_pose[2]) - (self.node_global[c.node][2] - self.submap_global[c.submap][2]))
+            num += residual * dt
+            den += dt * dt
+        return -num / den if den > 0 else 0.0
