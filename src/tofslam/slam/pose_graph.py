@@ -13,7 +13,9 @@ Variables are the 2D poses of trajectory nodes and of submaps (``gtsam.Pose2``).
 
 With ``pose_graph.heading_drift_min_span_s`` the intra-submap and odometry yaw lose the drift
 rate the last optimization measured (:meth:`PoseGraph._measure_heading_drift`): a z-gyro bias the
-navigator missed turns the local trajectory, and only the closures can see it.
+navigator missed turns the local trajectory, and only the closures can see it. With
+``pose_graph.heading_drift_from_closures`` (the sparse family, whose yaw constraints are stiff) the
+rate left in the accepted closures' yaw residuals is added (:meth:`PoseGraph._closure_yaw_drift`).
 
 Optimized with gtsam's Levenberg-Marquardt on the whole graph (a few hundred nodes). At the end,
 :meth:`PoseGraph.mark_map_conflicts` flags the nodes whose hits fall in space older submaps saw
