@@ -249,6 +249,11 @@ class PoseGraph:
         """Stamp of submap ``k``'s last node (node indices are their positions in the list)."""
         return int(self._nodes[max(self._submaps[k].node_ids)].stamp_ns)
 
+    def _started_ns(self, k: int) -> int | None:
+        """Stamp of submap ``k``'s first node (None while it has none)."""
+        ids = self._submaps[k].node_ids
+        return int(self._nodes[ids[0]].stamp_ns) if ids else None
+
     def _age_s(self, node: int, k: int) -> float | None:
         """Seconds from submap ``k``'s last node to node ``node`` (None while ``k`` is not finished)."""
         sm = self._submaps[k]
@@ -270,12 +275,13 @@ class PoseGraph:
         ok = self.closure_residuals() <= self.cfg.loop_closure.verified_max_residual_m
         return [c for c, good in zip(self.closures, ok) if good]
 
-    def anchors(self) -> set[int]:
+    def anchors(self, accepted: list[LoopClosure] | None = None) -> set[int]:
         """Nodes with an accepted closure against a submap finished at least
         ``loop_closure.conflict_min_age_s`` before them: tied to the map from before, not to their
-        own recent past."""
+        own recent past. ``accepted``: :meth:`accepted_closures` when the caller has it already."""
         age = self.cfg.loop_closure.conflict_min_age_s
-        return {c.node for c in self.accepted_closures() if (self._age_s(c.node, c.submap) or 0.0) >= age}
+        accepted = self.accepted_closures() if accepted is None else accepted
+        return {c.node for c in accepted if (self._age_s(c.node, c.submap) or 0.0) >= age}
 
     def mark_unverified(self) -> int:
         """Flag 'unverified' the nodes after long low-quality stretches until a closure re-anchors them.
@@ -476,8 +482,8 @@ class PoseGraph:
             cov[:2, :2] += max(pg.degenerate_sigma_m**2 - translation_sigma_m**2, 0.0) * np.outer(d, d)
         parts = []
         for k in n.submaps:
-            ids = self._submaps[k].node_ids
-            dt_ns = n.stamp_ns - self._nodes[ids[0]].stamp_ns if ids else 0
+            start_ns = self._started_ns(k)
+            dt_ns = n.stamp_ns - start_ns if start_ns is not None else 0
             parts.append((k, compose(inverse(self._submaps[k].origin_pose), n.pose_local), dt_ns))
         return gtsam.noiseModel.Gaussian.Covariance(cov), parts
 
@@ -571,7 +577,10 @@ class PoseGraph:
         """
         span = self.cfg.pose_graph.heading_drift_min_span_s
         nodes = self._nodes
-        if span is None or len(nodes) < 3 or (nodes[-1].stamp_ns - nodes[0].stamp_ns) * 1e-9 < span or not self.anchors():
+        if span is None or len(nodes) < 3 or (nodes[-1].stamp_ns - nodes[0].stamp_ns) * 1e-9 < span:
+            return
+        accepted = self.accepted_closures()
+        if not self.anchors(accepted):
             return
         d = heading_drift(np.array([n.stamp_ns for n in nodes], np.int64), np.array([n.pose_local[2] for n in nodes]),
                           np.array([self.node_global[n.index][2] for n in nodes]))
@@ -579,10 +588,10 @@ class PoseGraph:
             return
         rate = -d.rate_rad_s
         if self.cfg.pose_graph.heading_drift_from_closures:
-            rate += self._closure_yaw_drift()
+            rate += self._closure_yaw_drift(accepted)
         self.heading_drift_rad_s = rate  # the cached factors with the old rate are rebuilt
 
-    def _closure_yaw_drift(self) -> float:
+    def _closure_yaw_drift(self, accepted: list[LoopClosure]) -> float:
         """The drift rate (rad/s) the optimized graph still owes its accepted closures.
 
         Where the intra-submap and odometry yaw are stiff, the graph keeps the local heading's shape
@@ -591,11 +600,11 @@ class PoseGraph:
         from the submap's first node to the closing node: a least-squares slope through the origin.
         """
         num = den = 0.0
-        for c in self.accepted_closures():
-            ids = self._submaps[c.submap].node_ids
-            if not ids:
+        for c in accepted:
+            start_ns = self._started_ns(c.submap)
+            if start_ns is None:
                 continue
-            dt = (self._nodes[c.node].stamp_ns - self._nodes[ids[0]].stamp_ns) * 1e-9
+            dt = (self._nodes[c.node].stamp_ns - start_ns) * 1e-9
             residual = wrap_angle(float(c.relative_pose[2]) - (self.node_global[c.node][2] - self.submap_global[c.submap][2]))
             num += residual * dt
             den += dt * dt
