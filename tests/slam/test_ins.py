@@ -1,6 +1,7 @@
 """The error-state inertial navigator: closed-form propagation and what the updates recover."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -75,6 +76,44 @@ def test_yaw_updates_recover_a_gyro_bias():
         nav.update_pose(T0 + k * 200_000_000, np.zeros(3), np.diag([0.03**2, 0.03**2, math.radians(0.5) ** 2]))
     assert nav.gyro_bias[2] == pytest.approx(0.002, rel=0.1)
     assert abs(nav.yaw) < math.radians(0.2)
+
+
+def _yaw_fixes(noise, gyro_bias_z, offset_deg, until_s, duration_s, rate_hz):
+    """Navigator at rest given yaw fixes at ``rate_hz`` that read ``offset_deg`` until ``until_s``, 0 after;
+    returns (gyro bias z, yaw, the matched yaw's slow error) at ``until_s`` and at the end."""
+    t, gyro, acc = _stream(duration_s + 1.0)
+    gyro[:, 2] = gyro_bias_z
+    nav = InertialNavigator(_ns(t), gyro, acc, noise, max_gap_s=0.1)
+    at = []
+    n = int(duration_s * rate_hz)
+    for k in range(1, n + 1):
+        ts = k / rate_hz
+        z = np.array([0.0, 0.0, math.radians(offset_deg) if ts < until_s else 0.0])
+        nav.update_pose(T0 + round(ts * 1e9), z, np.diag([0.03**2, 0.03**2, math.radians(0.5) ** 2]))
+        if k in (round(until_s * rate_hz), n):
+            at.append((nav.gyro_bias[2], nav.yaw, float(nav.x[16])))
+    return at
+
+
+def test_a_persistent_yaw_offset_of_young_maps_is_not_learnt_as_a_gyro_bias():
+    # The gyro is exact and the drone at rest, but for 5 s the matches read the yaw 0.2 deg off
+    # (30 a second, each stated at 0.5 deg): the same scan against the same young map.
+    noise = replace(NOISE, initial_gyro_bias_sigma=0.001)
+    (b_white, yaw_white, _), _ = _yaw_fixes(noise, 0.0, 0.2, 5.0, 30.0, 30.0)
+    # Taken as white, the offset is a bias of -1 mrad/s that turns the heading past the offset itself.
+    assert b_white < -0.7e-3 and math.degrees(yaw_white) > 0.2
+    on = replace(noise, map_yaw_sigma=math.radians(0.3), map_yaw_time_s=10.0)
+    (b, yaw, err), (b_end, yaw_end, _) = _yaw_fixes(on, 0.0, 0.2, 5.0, 30.0, 30.0)
+    # Held as the matched yaw's slow error instead: most of the offset is in it, the heading keeps the gyro's.
+    assert abs(b) < 0.25e-3 and abs(math.degrees(yaw)) < 0.06 and math.degrees(err) > 0.1
+    assert abs(b_end) < 0.05e-3 and abs(math.degrees(yaw_end)) < 0.05
+
+
+def test_with_the_matched_yaws_slow_error_held_a_real_gyro_bias_is_still_recovered():
+    on = replace(NOISE, initial_gyro_bias_sigma=0.001, map_yaw_sigma=math.radians(0.3), map_yaw_time_s=10.0)
+    _, (b, yaw, err) = _yaw_fixes(on, 0.002, 0.0, 1.0, 40.0, 5.0)
+    assert b == pytest.approx(0.002, rel=0.03)
+    assert abs(math.degrees(yaw + err)) < 0.05  # the yaw the matches are expected to give meets the fixes
 
 
 def test_an_update_before_the_propagated_time_rolls_back():
@@ -222,7 +261,6 @@ def _drag_flight(mu, v_x, bias_x, duration_s=20.0):
 
 
 def test_rotor_drag_measures_the_velocity_that_position_fixes_cannot():
-    from dataclasses import replace
 
     mu, v = 0.15, 1.2
     t, gyro, acc = _drag_flight(mu, v, 0.0)
@@ -240,7 +278,6 @@ def test_rotor_drag_measures_the_velocity_that_position_fixes_cannot():
 
 
 def test_a_drag_only_update_finds_the_velocity_of_a_scan_that_could_not_be_matched():
-    from dataclasses import replace
 
     mu, v = 0.15, 1.2
     t, gyro, acc = _drag_flight(mu, v, 0.0)
@@ -260,7 +297,6 @@ def test_a_drag_only_update_finds_the_velocity_of_a_scan_that_could_not_be_match
 
 
 def test_rotor_drag_along_a_direction_corrects_only_that_direction():
-    from dataclasses import replace
 
     mu, v = 0.15, 1.2
     t, gyro, acc = _drag_flight(mu, v, 0.0)
@@ -305,7 +341,6 @@ def test_the_drag_coefficient_comes_from_the_config_or_vehicle_yaml_beside_the_r
 
 
 def test_the_drag_velocity_gap_is_the_airspeed_the_drag_implies_minus_the_navigators():
-    from dataclasses import replace
 
     mu, v = 0.15, 1.2
     t, gyro, acc = _drag_flight(mu, v, 0.0)

@@ -20,6 +20,19 @@ can carry that measurement of the velocity, which bounds the dead-reckoning drif
 leaves a direction open (a corridor, a room wider than the reach): without it a 0.05 m/s^2 bias
 error grows into metres per second there (office-c, unseen: runs 100-400 m off).
 
+Correlated yaw fixes (``map_yaw_sigma``, off by default): a matched yaw is measured against maps
+built from earlier matches, and a scan much like the last ones (at rest, in a slow turn, the dense
+LIDAR's 30 sweeps a second) is matched with much the same error, so its error is far from white.
+Taken as white, a young map's 0.2 deg offset held for a few seconds is a gyro bias of a milliradian
+per second to the filter; the heading then turns with it, the scans are inserted turned, and the
+next maps carry the turn on (thesis-a's dense recording with an exact gyro: the navigator's bias
+went to -0.55 mrad/s in 5 s, the local heading 0.8 deg off by 50 s). With it the error state
+holds a 16th value, the matched yaw's slowly varying error (first-order Gauss-Markov: std
+``map_yaw_sigma``, correlation time ``map_yaw_time_s``; the matched yaw = the heading + it): the
+offset goes there, and the gyro bias learns only a yaw trend that outlasts it. The heading the
+scans are inserted with is the navigator's own (:attr:`InertialNavigator.yaw`), the gyro's
+integral with the bias taken out, not the matches'.
+
 This replaces the loosely coupled pair "complementary attitude filter + horizontal Kalman
 filter": with an IMU the quality of a flight controller's the predicted motion over a scan
 (0.1-0.5 s) is good to millimetres, and weighting it properly against the matcher keeps the
@@ -65,6 +78,8 @@ class InsNoise:
             aids the velocity (:meth:`InertialNavigator.update_pose`); None = no drag aiding;
         rotor_drag_sigma: m/s^2, the model's specific-force std; rotor_drag_window_s: the specific
         force is averaged over this window.
+        map_yaw_sigma: rad, std of the matched yaw's slowly varying error, a first-order Gauss-Markov
+            process of correlation time ``map_yaw_time_s`` (0 = not modelled; see :class:`InertialNavigator`).
     """
 
     gyro_noise: float
@@ -81,6 +96,8 @@ class InsNoise:
     rotor_drag_per_s: float | None = None
     rotor_drag_sigma: float = 0.03
     rotor_drag_window_s: float = 0.2
+    map_yaw_sigma: float = 0.0
+    map_yaw_time_s: float = 10.0
 
 
 @nb.njit(cache=True, inline="always")
@@ -97,8 +114,10 @@ def _qmat(q):
 def _step(x, P, w, f, dt, q_noise, gap, g):
     """One propagation step of ``dt`` with body rate ``w`` and specific force ``f`` (in place).
 
-    x: (16,) nominal state q(4) p(3) v(3) bg(3) ba(3); P: (15, 15) error covariance.
-    q_noise: (6,) gyro, gyro-bias, accel, accel-bias densities (squared), gap accel, gap rate sigmas.
+    x: (17,) nominal state q(4) p(3) v(3) bg(3) ba(3) and the matched yaw's slow error (1); P:
+    (15, 15) error covariance, or (16, 16) with that error (first-order Gauss-Markov, no coupling).
+    q_noise: (8,) gyro, gyro-bias, accel, accel-bias densities (squared), gap accel, gap rate
+    sigmas, the matched yaw error's variance and correlation time.
     """
     q = x[0:4]
     bg = x[10:13]
@@ -114,7 +133,8 @@ def _step(x, P, w, f, dt, q_noise, gap, g):
     qn /= math.sqrt(qn[0] ** 2 + qn[1] ** 2 + qn[2] ** 2 + qn[3] ** 2)
     x[0:4] = qn
     # Error-state transition F = I + A dt (global attitude error).
-    F = np.eye(15)
+    ns = P.shape[0]
+    F = np.eye(ns)
     for k in range(3):
         F[k, 3 + k] = dt
     rf = Rm @ fc
@@ -140,6 +160,14 @@ def _step(x, P, w, f, dt, q_noise, gap, g):
         Pn[6 + k, 6 + k] += qt
         Pn[9 + k, 9 + k] += q_noise[1] * dt
         Pn[12 + k, 12 + k] += q_noise[3] * dt
+    if ns > 15:
+        # First-order Gauss-Markov: e' = -e / tau + w, stationary variance sigma^2.
+        a = math.exp(-dt / q_noise[7])
+        x[16] *= a
+        for k in range(ns):
+            Pn[15, k] *= a
+            Pn[k, 15] *= a
+        Pn[15, 15] += q_noise[6] * (1.0 - a * a)
     P[:, :] = 0.5 * (Pn + Pn.T)
 
 
@@ -297,22 +325,26 @@ class InertialNavigator:
         self.noise = noise
         self.max_gap_s = float(max_gap_s)
         self._qn = np.array([noise.gyro_noise**2, noise.gyro_bias_walk**2, noise.accel_noise**2,
-                             noise.accel_bias_walk**2, noise.gap_accel_sigma, noise.gap_rate_sigma])
+                             noise.accel_bias_walk**2, noise.gap_accel_sigma, noise.gap_rate_sigma, noise.map_yaw_sigma**2,
+                             noise.map_yaw_time_s])
         n0 = max(2, int(np.searchsorted(self.t_s, level_window_s)))
-        x = np.zeros(16)
+        x = np.zeros(17)
         x[0:4] = _level_quaternion(self.accel[:n0], self.gyro[:n0], self.t_s[:n0])
         self.x = x
-        P = np.zeros((15, 15))
+        self.n_err = 16 if noise.map_yaw_sigma > 0 else 15
+        P = np.zeros((self.n_err, self.n_err))
         P[0:3, 0:3] = np.eye(3) * 1e-8
         P[3:6, 3:6] = np.eye(3) * noise.initial_velocity_sigma**2
         P[6, 6] = P[7, 7] = noise.initial_tilt_sigma**2
         P[8, 8] = 1e-8  # the map frame is the initial heading
         P[9:12, 9:12] = np.eye(3) * noise.initial_gyro_bias_sigma**2
         P[12:15, 12:15] = np.eye(3) * noise.initial_accel_bias_sigma**2
+        if self.n_err > 15:
+            P[15, 15] = noise.map_yaw_sigma**2
         self.P = P
         self.t = 0.0
         self.k_next = 1
-        self.hist = np.zeros((len(self.t_s), 16))
+        self.hist = np.zeros((len(self.t_s), 17))
         self.hist[0] = x
         self._checkpoint = (self.t, self.k_next, self.x.copy(), self.P.copy())
         # The last pose update's prediction: (x, y, yaw) and its (3, 3) covariance, before the update.
@@ -352,8 +384,15 @@ class InertialNavigator:
 
     @property
     def yaw(self) -> float:
+        """The heading of the attitude (the gyro's integral, bias taken out)."""
         R = _qmat(self.x[0:4])
         return math.atan2(R[1, 0], R[0, 0])
+
+    @property
+    def map_yaw(self) -> float:
+        """The yaw a scan match is expected to give: :attr:`yaw` plus the matched yaw's slow error
+        (the same without ``map_yaw_sigma``)."""
+        return self.yaw + float(self.x[16])
 
     @property
     def position(self) -> np.ndarray:
@@ -426,12 +465,12 @@ class InertialNavigator:
         return np.array([p[0, 0], p[0, 1], float(_yaw_of(R[0]))])
 
     def _residual(self, z: np.ndarray) -> np.ndarray:
-        r = np.asarray(z, np.float64) - np.array([self.x[4], self.x[5], self.yaw])
+        r = np.asarray(z, np.float64) - np.array([self.x[4], self.x[5], self.map_yaw])
         r[2] = (r[2] + math.pi) % (2 * math.pi) - math.pi
         return r
 
     def _pose_jacobian(self) -> np.ndarray:
-        H = np.zeros((3, 15))
+        H = np.zeros((3, self.n_err))
         H[0, 0] = H[1, 1] = 1.0
         # d yaw / d(global attitude error): yaw = atan2(R10, R00) and R -> (I + [dtheta]x) R give
         # dR10 = dz R00 - dx R20, dR00 = dy R20 - dz R10, so d yaw = dz - R20 (R00 dx + R10 dy) / (R00^2 + R10^2)
@@ -441,6 +480,8 @@ class InertialNavigator:
         H[2, 6] = -R[2, 0] * R[0, 0] / n2
         H[2, 7] = -R[2, 0] * R[1, 0] / n2
         H[2, 8] = 1.0
+        if self.n_err > 15:
+            H[2, 15] = 1.0  # the matched yaw carries its slow error
         return H
 
     # -- rotor drag ---------------------------------------------------------------------------
@@ -467,7 +508,7 @@ class InertialNavigator:
         h = -mu * (Rm.T @ v) + self.x[13:16]
         r = self._mean_specific_force()[:2] - h[:2]
         vx = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
-        H = np.zeros((2, 15))
+        H = np.zeros((2, self.n_err))
         H[:, 3:6] = -mu * Rm.T[:2]
         H[:, 6:9] = -mu * (Rm.T @ vx)[:2]
         H[0, 12] = H[1, 13] = 1.0
@@ -487,7 +528,7 @@ class InertialNavigator:
         self._rewind_to(stamp_ns)
         mu = self.drag_per_s if use_drag else None
         m = 4 if mu is None else (5 if drag_direction is not None else 6)
-        H = np.zeros((m, 15))
+        H = np.zeros((m, self.n_err))
         H[:3] = self._pose_jacobian()
         H[3, 5] = 1.0
         r = np.zeros(m)
@@ -508,7 +549,7 @@ class InertialNavigator:
             r[4:], H[4:] = rd, Hd
             Rf[4:, 4:] = np.eye(m - 4) * self.noise.rotor_drag_sigma**2
         S = H @ self.P @ H.T + Rf
-        self.last_prediction = (np.array([self.x[4], self.x[5], self.yaw]), H[:3] @ self.P @ H[:3].T)
+        self.last_prediction = (np.array([self.x[4], self.x[5], self.map_yaw]), H[:3] @ self.P @ H[:3].T)
         d2 = float(r[:3] @ np.linalg.solve(S[:3, :3], r[:3]))
         K = np.linalg.solve(S, H @ self.P).T
         self._correct(K, H, r, Rf)
@@ -523,7 +564,9 @@ class InertialNavigator:
         self.x[0:4] = q / np.linalg.norm(q)
         self.x[10:13] += dx[9:12]
         self.x[13:16] += dx[12:15]
-        IKH = np.eye(15) - K @ H
+        if self.n_err > 15:
+            self.x[16] += dx[15]
+        IKH = np.eye(self.n_err) - K @ H
         P = IKH @ self.P @ IKH.T + K @ Rf @ K.T
         self.P = 0.5 * (P + P.T)
         self._checkpoint = (self.t, self.k_next, self.x.copy(), self.P.copy())
@@ -536,7 +579,7 @@ class InertialNavigator:
             return
         self._rewind_to(stamp_ns)
         rd, Hd = self._drag_rows(mu)
-        H = np.zeros((3, 15))
+        H = np.zeros((3, self.n_err))
         H[0, 5] = 1.0
         H[1:] = Hd
         r = np.concatenate([[-self.x[9]], rd])
