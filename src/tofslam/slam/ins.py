@@ -31,7 +31,9 @@ holds a 16th value, the matched yaw's slowly varying error (first-order Gauss-Ma
 ``map_yaw_sigma``, correlation time ``map_yaw_time_s``; the matched yaw = the heading + it): the
 offset goes there, and the gyro bias learns only a yaw trend that outlasts it. The heading the
 scans are inserted with is the navigator's own (:attr:`InertialNavigator.yaw`), the gyro's
-integral with the bias taken out, not the matches'.
+integral with the bias taken out, not the matches'. It helps where the gyro is better than the
+maps (thesis-a's exact gyro) and hides a real bias where the maps follow the navigator's heading
+(office-c's noisy one, where a bias error then shows as a steady offset): off in every family.
 
 This replaces the loosely coupled pair "complementary attitude filter + horizontal Kalman
 filter": with an IMU the quality of a flight controller's the predicted motion over a scan
