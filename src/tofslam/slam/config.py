@@ -130,11 +130,8 @@ class ImuConfig(StrictModel):
                     "is matched with much the same error: its error is not white. With this the navigator holds "
                     "that error as a state of its own (the matched yaw = the heading + it; first-order Gauss-Markov, "
                     "correlation time map_yaw_time_s), and the gyro bias learns only a yaw trend that outlasts it. "
-                    "0 = the matched yaw's errors are white (a young map's offset is learnt as a gyro bias). Off in "
-                    "every family: on the dense recording (30 sweeps a second) 0.1 deg / 3 s took thesis-a's dense "
-                    "row, exact gyro, from 23.3 to 19.9 cm summed over seeds 0-2 (0.3 deg / 10 s: 12.6 cm), but "
-                    "office-c's from 41 to 64 cm (85 cm): as the maps follow the navigator's heading, a real bias "
-                    "error shows as a steady offset, which this state then takes",
+                    "0 = the matched yaw's errors are white (a young map's offset is learnt as a gyro bias). "
+                    "Family defaults: dense 0.1 deg / 3 s (30 sweeps a second), multizone and sparse 0",
     )
     map_yaw_time_s: float = Field(10.0, gt=0.0, description="ins: correlation time of map_yaw_sigma_deg's error, s")
     accel_noise_density_m_s2_sqrt_hz: float = Field(
@@ -566,6 +563,17 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         # gain here: thesis-a's dense row summed over seeds 0-2 23 -> 25 cm (thesis model), 23 -> 24
         # cm (physical), 50 -> 47 cm at the physical held-out seeds 3-4.
         "pose_graph": {"heading_drift_min_span_s": None},
+        # 30 sweeps a second of much the same scene are matched with much the same yaw error: taken
+        # as white, the first seconds' offsets against a young map were learnt as a gyro bias
+        # (thesis-a, exact gyro: -0.55 mrad/s at 5 s, the local heading 0.8 deg off by 50 s). A
+        # state for the matched yaw's slow error, at its size against an exact gyro (+-0.1 deg for
+        # 2-5 s), absorbs them. Measured (dense rows summed): thesis-a seeds 0-2 23.3 -> 19.2 cm,
+        # held-out 3-4 15.2 -> 12.6, physical 22.9 -> 23.0, physical held-out 49.9 -> 44.1,
+        # office-c seeds 0-4 41.3 -> 43.0 (with a closure sampling ratio of 0.31: 41.4 -> 43.6).
+        # Held longer or larger it hides a real bias: as the maps follow the navigator's heading a
+        # bias error shows only as a steady offset, which the state then takes (0.3 deg / 10 s:
+        # thesis-a 12.6 cm but office-c 85 cm; 0.15 deg / 2 s: office-c 85 cm, a run lost).
+        "imu": {"map_yaw_sigma_deg": 0.1, "map_yaw_time_s": 3.0},
     },
     "sparse": {
         # A dozen readings per cycle: the multizone grid settings measured best (a coarser grid,

@@ -20,7 +20,7 @@ can carry that measurement of the velocity, which bounds the dead-reckoning drif
 leaves a direction open (a corridor, a room wider than the reach): without it a 0.05 m/s^2 bias
 error grows into metres per second there (office-c, unseen: runs 100-400 m off).
 
-Correlated yaw fixes (``map_yaw_sigma``, off by default): a matched yaw is measured against maps
+Correlated yaw fixes (``map_yaw_sigma``; the dense family's): a matched yaw is measured against maps
 built from earlier matches, and a scan much like the last ones (at rest, in a slow turn, the dense
 LIDAR's 30 sweeps a second) is matched with much the same error, so its error is far from white.
 Taken as white, a young map's 0.2 deg offset held for a few seconds is a gyro bias of a milliradian
@@ -31,9 +31,9 @@ holds a 16th value, the matched yaw's slowly varying error (first-order Gauss-Ma
 ``map_yaw_sigma``, correlation time ``map_yaw_time_s``; the matched yaw = the heading + it): the
 offset goes there, and the gyro bias learns only a yaw trend that outlasts it. The heading the
 scans are inserted with is the navigator's own (:attr:`InertialNavigator.yaw`), the gyro's
-integral with the bias taken out, not the matches'. It helps where the gyro is better than the
-maps (thesis-a's exact gyro) and hides a real bias where the maps follow the navigator's heading
-(office-c's noisy one, where a bias error then shows as a steady offset): off in every family.
+integral with the bias taken out, not the matches'. Held large or long it hides a real bias
+(the maps follow the navigator's heading, so a bias error shows to the matches only as a steady
+offset); the dense family holds it at the size of its matcher's error, the others not at all.
 
 This replaces the loosely coupled pair "complementary attitude filter + horizontal Kalman
 filter": with an IMU the quality of a flight controller's the predicted motion over a scan
@@ -543,8 +543,10 @@ class InertialNavigator:
             rd, Hd = self._drag_rows(mu)
             if drag_direction is not None:
                 # Only along a map-frame direction (the one the scan left open): the body-frame
-                # rows turned by the heading, then projected.
-                c, sn = math.cos(self.yaw), math.sin(self.yaw)
+                # rows turned by the heading, then projected. The direction comes from the match,
+                # so the heading is the match's (the slow error included): with the navigator's
+                # office-c's dense row measured 64.1 cm summed over seeds 0-4, with this 43.0.
+                c, sn = math.cos(self.map_yaw), math.sin(self.map_yaw)
                 u = np.asarray(drag_direction, np.float64)
                 ub = np.array([c * u[0] + sn * u[1], -sn * u[0] + c * u[1]])  # the direction in the body frame
                 rd, Hd = np.array([ub @ rd]), (ub @ Hd)[None, :]
