@@ -116,6 +116,20 @@ def test_with_the_matched_yaws_slow_error_held_a_real_gyro_bias_is_still_recover
     assert abs(math.degrees(yaw + err)) < 0.05  # the yaw the matches are expected to give meets the fixes
 
 
+def test_the_matched_yaws_slow_error_decays_in_closed_form_between_fixes():
+    # First-order Gauss-Markov over one correlation time: the mean falls by e, the variance rises
+    # from 0 toward sigma^2 as 1 - e^-2 (the IMU samples split the step; the result is exact).
+    sigma, tau = math.radians(0.1), 3.0
+    t, gyro, acc = _stream(5.0)
+    nav = InertialNavigator(_ns(t), gyro, acc, replace(NOISE, map_yaw_sigma=sigma, map_yaw_time_s=tau), max_gap_s=0.1)
+    nav.x[16] = 0.002
+    nav.P[15, :] = nav.P[:, 15] = 0.0
+    nav.advance_to(T0 + round(tau * 1e9))
+    assert nav.x[16] == pytest.approx(0.002 * math.exp(-1.0), rel=1e-9)
+    assert nav.P[15, 15] == pytest.approx(sigma**2 * (1.0 - math.exp(-2.0)), rel=1e-9)
+    assert nav.map_yaw == pytest.approx(nav.yaw + nav.x[16])
+
+
 def test_an_update_before_the_propagated_time_rolls_back():
     t, gyro, acc = _stream(3.0)
     acc[200:, 1] = 0.5
@@ -261,7 +275,6 @@ def _drag_flight(mu, v_x, bias_x, duration_s=20.0):
 
 
 def test_rotor_drag_measures_the_velocity_that_position_fixes_cannot():
-
     mu, v = 0.15, 1.2
     t, gyro, acc = _drag_flight(mu, v, 0.0)
     loose = np.diag([1e4, 1e4, 1e-4])  # no position information: a corridor along x, seen by nothing
@@ -278,7 +291,6 @@ def test_rotor_drag_measures_the_velocity_that_position_fixes_cannot():
 
 
 def test_a_drag_only_update_finds_the_velocity_of_a_scan_that_could_not_be_matched():
-
     mu, v = 0.15, 1.2
     t, gyro, acc = _drag_flight(mu, v, 0.0)
     for drag, expect in ((mu, v), (None, 0.0)):
@@ -297,7 +309,6 @@ def test_a_drag_only_update_finds_the_velocity_of_a_scan_that_could_not_be_match
 
 
 def test_rotor_drag_along_a_direction_corrects_only_that_direction():
-
     mu, v = 0.15, 1.2
     t, gyro, acc = _drag_flight(mu, v, 0.0)
     loose = np.diag([1e4, 1e4, 1e-4])
@@ -341,7 +352,6 @@ def test_the_drag_coefficient_comes_from_the_config_or_vehicle_yaml_beside_the_r
 
 
 def test_the_drag_velocity_gap_is_the_airspeed_the_drag_implies_minus_the_navigators():
-
     mu, v = 0.15, 1.2
     t, gyro, acc = _drag_flight(mu, v, 0.0)
     noise = replace(NOISE, initial_velocity_sigma=2.0, initial_accel_bias_sigma=0.01, rotor_drag_per_s=mu,
