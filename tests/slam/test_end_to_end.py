@@ -1,5 +1,8 @@
 """End to end: a short synthetic flight through run_slam and the CLI; a broken matcher fails the bound."""
 
+import csv
+import re
+
 import numpy as np
 import pytest
 
@@ -98,12 +101,41 @@ def test_cli_writes_a_complete_run_folder(flight, tmp_path):
     matches = (out / "matches.csv").read_text().strip().splitlines()
     assert matches[0] == ",".join(MATCH_COLUMNS) and len(rows) - 4 <= len(matches) - 1 <= len(rows) - 1
     assert all(len(r.split(",")) == len(MATCH_COLUMNS) for r in matches)
+    from tofslam.slam.app import CLOSURE_COLUMNS
+
+    assert (out / "closures.csv").read_text().splitlines()[0] == ",".join(CLOSURE_COLUMNS)
     assert (out / "recording.txt").read_text().strip() == str(rec.resolve())
     assert "config family: multizone" in (out / "log.txt").read_text()
     assert "family: multizone" in (out / "config.yaml").read_text()
     # Existing output: refused without --force, replaced with it.
     assert main(["slam", str(rec), "--out", str(out)]) == 2
     assert main(["slam", str(rec), "--out", str(out), "--force", "--no-eval"]) == 0
+
+
+def test_the_run_folder_lists_the_loop_closures(tmp_path):
+    # Twice round the loop: the second lap closes against the first lap's submaps.
+    flight = synthetic_loop_flight(40.0, gyro_bias_z_rad_s=0.002, accel_bias_xy_mps2=(0.03, -0.03))
+    out = tmp_path / "run"
+    result = run_slam(flight, out_dir=out)
+    from tofslam.slam.app import CLOSURE_COLUMNS
+
+    closures = list(csv.DictReader((out / "closures.csv").open()))
+    assert (out / "closures.csv").read_text().splitlines()[0] == ",".join(CLOSURE_COLUMNS)
+    assert len(closures) == len(result.output.closures) == result.output.n_loop_closures
+    n_closures = int(re.search(r"(\d+) loop closures", (out / "log.txt").read_text()).group(1))
+    assert len(closures) == n_closures > 0
+    local = {int(r["node"]): np.array([float(r["local_x"]), float(r["local_y"])]) for r in csv.DictReader((out / "matches.csv").open())}
+    limit = float(re.search(r"verified_max_residual_m: ([0-9.]+)", (out / "config.yaml").read_text()).group(1))
+    for r in closures:
+        # The correction is the closure's local-frame pose of the node (the submap's origin
+        # composed with the matched relative pose) against the node's local pose.
+        o = [float(r[k]) for k in ("origin_x", "origin_y", "origin_yaw")]
+        rel = [float(r[k]) for k in ("rel_x", "rel_y", "rel_yaw")]
+        implied = np.array([o[0] + np.cos(o[2]) * rel[0] - np.sin(o[2]) * rel[1],
+                            o[1] + np.sin(o[2]) * rel[0] + np.cos(o[2]) * rel[1]])
+        assert float(r["correction_m"]) == pytest.approx(np.hypot(*(implied - local[int(r["node"])])), abs=2e-4)
+        assert int(r["submap_first_node"]) <= int(r["submap_last_node"]) < int(r["node"]) or int(r["node"]) < int(r["submap_first_node"])
+        assert int(r["accepted"]) == int(float(r["residual_m"]) <= limit)
 
 
 def test_cli_3d_is_a_clear_error(flight, tmp_path, capsys):

@@ -3,7 +3,7 @@
 Reads the IMU and either the sparse ``/tof/points`` readings or the dense LIDAR clouds, picks
 the sensor-mode family's defaults, runs :class:`tofslam.slam.slam2d.Slam2D` and writes the run
 folder of ARCHITECTURE.md: trajectory.tum, map.pgm/yaml/png, config.yaml, layout.yaml,
-recording.txt, log.txt, quality.csv, matches.csv, and (when the recording has ground truth) the evaluation.
+recording.txt, log.txt, quality.csv, matches.csv, closures.csv, and (when the recording has ground truth) the evaluation.
 """
 
 from __future__ import annotations
@@ -29,6 +29,7 @@ from tofslam.slam.config import SlamConfig, load_user_config, resolve_config
 from tofslam.slam.diagnostics import InputReport, analyse_imu, analyse_tof, heading_drift
 from tofslam.slam.imu import rest_gyro_bias, run_attitude_filter
 from tofslam.slam.ins import STATE_COLUMNS, InertialNavigator, InsNoise
+from tofslam.slam.local_builder import compose, wrap_angle
 from tofslam.sensors.kernels import STATUS_SIGMA_FAIL
 from tofslam.slam.readings import RangeRays, dense_cloud_rays, estimate_reach, iter_cycles, mode_reaches, tof_rays
 from tofslam.slam.slam2d import Slam2D, SlamOutput
@@ -450,6 +451,31 @@ def _matches_csv(out: SlamOutput) -> str:
     return buf.getvalue()
 
 
+CLOSURE_COLUMNS = ["t", "node", "submap", "submap_first_node", "submap_last_node", "origin_x", "origin_y",
+                   "origin_yaw", "rel_x", "rel_y", "rel_yaw", "correction_m", "correction_yaw_deg", "score",
+                   "residual_m", "accepted"]
+
+
+def _closures_csv(out: SlamOutput) -> str:
+    """One row per loop closure in the final graph: the node's pose in the submap's frame as matched
+    (the frame is the local one moved to the submap's origin), how far that moves the node from its
+    local pose (the correction the closure asks for), and what the optimized graph made of it."""
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(CLOSURE_COLUMNS)
+    for c in out.closures:
+        n = out.nodes[c.node]
+        implied = compose(c.submap_origin, c.relative_pose)
+        w.writerow([
+            format_stamp_s(n.stamp_ns), c.node, c.submap, c.submap_first_node, c.submap_last_node,
+            *(f"{v:.6f}" for v in c.submap_origin), *(f"{v:.6f}" for v in c.relative_pose),
+            f"{math.hypot(*(implied[:2] - n.pose_local[:2])):.4f}",
+            f"{math.degrees(wrap_angle(float(implied[2] - n.pose_local[2]))):.4f}",
+            f"{c.score:.4f}", f"{c.residual_m:.4f}", int(c.accepted),
+        ])
+    return buf.getvalue()
+
+
 def _low_quality_stretches(out: SlamOutput, t0: int) -> list[str]:
     lines = []
     flags = np.array([n.low_quality for n in out.nodes])
@@ -601,6 +627,7 @@ def _write_run(result: SlamResult, inp: _Inputs, out_dir: Path, force: bool, eva
         atomic_write_text(tmp / "recording.txt", inp.source + "\n")
         atomic_write_text(tmp / "quality.csv", _quality_csv(out))
         atomic_write_text(tmp / "matches.csv", _matches_csv(out))
+        atomic_write_text(tmp / "closures.csv", _closures_csv(out))
         gt = inp.ground_truth() if evaluate_ground_truth else None
         log_lines = list(result.report.lines)
         atomic_write_text(tmp / "log.txt", "\n".join(log_lines) + "\n")

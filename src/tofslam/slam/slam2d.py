@@ -21,6 +21,29 @@ from tofslam.slam.readings import RangeRays
 
 
 @dataclass(frozen=True)
+class ClosureRecord:
+    """A loop closure as the final graph judged it.
+
+    Attributes:
+        node: node index; submap: submap index, with its first and last inserted nodes and its
+            origin (3,) in the local frame (the submap's frame is the local one moved there).
+        relative_pose: (3,) the node's pose in the submap's frame, as matched.
+        score: branch-and-bound score; residual_m: distance between the closure's pose of the node
+            and the optimized one; accepted: residual within ``loop_closure.verified_max_residual_m``.
+    """
+
+    node: int
+    submap: int
+    submap_first_node: int
+    submap_last_node: int
+    submap_origin: np.ndarray
+    relative_pose: np.ndarray
+    score: float
+    residual_m: float
+    accepted: bool
+
+
+@dataclass(frozen=True)
 class SlamOutput:
     """What the core produced.
 
@@ -30,6 +53,7 @@ class SlamOutput:
         nodes: the trajectory nodes (local poses, scores, flags).
         map_probability: (H, W) float, NaN = unknown; map_origin_xy: (2,); map_resolution_m.
         n_submaps, n_loop_closures, n_searches, n_optimizations: global SLAM statistics.
+        closures: every loop closure in the final graph (:class:`ClosureRecord`).
     """
 
     trajectory: Trajectory
@@ -42,6 +66,7 @@ class SlamOutput:
     n_loop_closures: int
     n_searches: int
     n_optimizations: int
+    closures: tuple[ClosureRecord, ...] = ()
 
 
 class Slam2D:
@@ -144,4 +169,16 @@ class Slam2D:
             trajectory=traj, poses_xy_yaw=poses, nodes=nodes, map_probability=prob, map_origin_xy=origin,
             map_resolution_m=res, n_submaps=len(self.local.submaps), n_loop_closures=len(self.graph.closures),
             n_searches=self.graph.n_searches, n_optimizations=self.graph.n_optimizations,
+            closures=self._closure_records(),
         )
+
+    def _closure_records(self) -> tuple[ClosureRecord, ...]:
+        g = self.graph
+        residuals = g.closure_residuals()
+        limit = self.cfg.loop_closure.verified_max_residual_m
+        out = []
+        for c, r in zip(g.closures, residuals):
+            sm = self.local.submaps[c.submap]
+            out.append(ClosureRecord(c.node, c.submap, min(sm.node_ids), max(sm.node_ids), sm.origin_pose.copy(),
+                                     np.asarray(c.relative_pose, float).copy(), float(c.score), float(r), bool(r <= limit)))
+        return tuple(out)
