@@ -136,6 +136,13 @@ def test_the_run_folder_lists_the_loop_closures(tmp_path):
         assert float(r["correction_m"]) == pytest.approx(np.hypot(*(implied - local[int(r["node"])])), abs=2e-4)
         assert int(r["submap_first_node"]) <= int(r["submap_last_node"]) < int(r["node"]) or int(r["node"]) < int(r["submap_first_node"])
         assert int(r["accepted"]) == int(float(r["residual_m"]) <= limit)
+    # Against the truth the flight carries: the closures are right within a few cm and degrees (the
+    # local heading drifts 2 deg with the planted gyro bias, and a submap frame is fitted rigidly).
+    from tofslam.evaluate.closures import closure_errors
+
+    ce = closure_errors(out)
+    assert len(ce.t_s) == len(closures) and ce.accepted.all()
+    assert ce.error_m.max() < 0.06 and np.degrees(np.abs(ce.error_yaw_rad)).max() < 3.0
 
 
 def test_cli_3d_is_a_clear_error(flight, tmp_path, capsys):
