@@ -23,8 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tofslam.errors import EvaluationError
-from tofslam.evaluate.app import analysed_runs, run_folders
+from tofslam.evaluate.app import analyse_run_dirs
 from tofslam.evaluate.closures import closure_errors
 
 
@@ -45,14 +44,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.wrong <= 0 or args.top < 0:
         print("error: --wrong must be > 0 m and --top at least 0", file=sys.stderr)
         return 2
-    try:
-        runs = run_folders(args.dirs)
-    except EvaluationError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    done = analyse_run_dirs(args.dirs, closure_errors, "closures.csv, matches.csv and ground truth")
+    if done is None:
         return 2
-    done = 0
-    for run, c in analysed_runs(runs, closure_errors):
-        done += 1
+    for run, c in done:
         err = c.error_m
         acc = c.accepted
         print(f"{run.name}: {len(err)} closures with a truth; "
@@ -65,9 +60,6 @@ def main(argv: list[str] | None = None) -> int:
             print(f"  {c.t_s[i]:7.1f} s node {c.node[i]:4d} -> submap {c.submap[i]:2d}: "
                   f"off {c.error_xy[i, 0] * 100:+6.1f}, {c.error_xy[i, 1] * 100:+6.1f} cm, "
                   f"yaw {math.degrees(c.error_yaw_rad[i]):+5.2f} deg, residual {c.residual_m[i] * 100:.1f} cm")
-    if not done:
-        print("error: no run with closures.csv, matches.csv and ground truth found", file=sys.stderr)
-        return 2
     return 0
 
 

@@ -27,8 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from tofslam.errors import EvaluationError
-from tofslam.evaluate.app import analysed_runs, run_folders
+from tofslam.evaluate.app import analyse_run_dirs
 from tofslam.evaluate.drift import DriftAnatomy, drift_anatomy
 
 
@@ -83,14 +82,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.window <= 0 or args.top < 1 or args.every < 1:
         print("error: --window must be > 0 s, --top and --every at least 1", file=sys.stderr)
         return 2
-    try:
-        runs = run_folders(args.dirs)
-    except EvaluationError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    done = analyse_run_dirs(args.dirs, lambda r: drift_anatomy(r, args.window, args.top),
+                            "quality.csv, matches.csv and ground truth")
+    if done is None:
         return 2
-    done = 0
-    for run, a in analysed_runs(runs, lambda r: drift_anatomy(r, args.window, args.top)):
-        done += 1
+    for run, a in done:
         print(f"{run.name}: local error at the end {np.linalg.norm(a.error_xy[-1]) * 100:.1f} cm, "
               f"final {np.linalg.norm(a.final_error_xy[-1]) * 100:.1f} cm")
         print(f"  heading against the truth since the start: local {_rms_worst_deg(a.yaw_error_rad)}, "
@@ -112,9 +108,6 @@ def main(argv: list[str] | None = None) -> int:
                       f"{a.prediction_error_xy[i, 0] * 100:9.1f} {a.prediction_error_xy[i, 1] * 100:9.1f}")
         if args.png:
             print(f"  wrote {_plot(run, a)}")
-    if not done:
-        print("error: no run with quality.csv, matches.csv and ground truth found", file=sys.stderr)
-        return 2
     return 0
 
 

@@ -18,8 +18,7 @@ import argparse
 import sys
 from pathlib import Path
 
-from tofslam.errors import EvaluationError
-from tofslam.evaluate.app import analysed_runs, run_folders
+from tofslam.evaluate.app import analyse_run_dirs
 from tofslam.evaluate.consistency import Consistency, match_consistency
 
 
@@ -36,23 +35,16 @@ def main(argv: list[str] | None = None) -> int:
     if args.window <= 0:
         print(f"error: --window {args.window}: expected seconds > 0", file=sys.stderr)
         return 2
-    try:
-        runs = run_folders(args.dirs)
-    except EvaluationError as exc:
-        print(f"error: {exc}", file=sys.stderr)
+    done = analyse_run_dirs(args.dirs, lambda r: match_consistency(r, args.window), "matches.csv and ground truth")
+    if done is None:
         return 2
-    done = 0
-    for run, rep in analysed_runs(runs, lambda r: match_consistency(r, args.window)):
-        done += 1
+    for run, rep in done:
         print(f"{run.name}\n  {'':10s} {'group':24s} {'nodes':>5s}  {'NEES':>7s} {'median':>7s}  "
               f"{'err cm':>6s} {'sd cm':>6s}  {'yawNEES':>7s}")
         for g in rep.matches:
             print(_line("match", g))
         for g in rep.predictions:
             print(_line("prediction", g))
-    if not done:
-        print("error: no run with matches.csv and ground truth found", file=sys.stderr)
-        return 2
     return 0
 
 

@@ -41,7 +41,8 @@ def _write(tmp_path, closures):
                     n_points="50", match_var_x="1e-4", match_var_y="1e-4", match_var_yaw="1e-4")
         rows.append(",".join(vals[c] for c in MATCH_COLUMNS))
     (tmp_path / "matches.csv").write_text("\n".join(rows) + "\n")
-    tum = [f"{t[i]} {truth[i, 0]:.9f} {truth[i, 1]:.9f} 0 0 0 {math.sin(truth[i, 2] / 2):.12f} {math.cos(truth[i, 2] / 2):.12f}" for i in k]
+    tum = [f"{t[i]} {truth[i, 0]:.9f} {truth[i, 1]:.9f} 0 0 0 {math.sin(truth[i, 2] / 2):.12f} "
+           f"{math.cos(truth[i, 2] / 2):.12f}" for i in k]
     (tmp_path / "ground_truth_matched.tum").write_text("# t x y z qx qy qz qw\n" + "\n".join(tum) + "\n")
     origins = {0: np.array([local[0, 0], local[0, 1], 0.0]), 1: np.array([local[20, 0], local[20, 1], 0.0])}
     spans = {0: (0, 19), 1: (20, 39)}

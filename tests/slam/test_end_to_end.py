@@ -124,7 +124,8 @@ def test_the_run_folder_lists_the_loop_closures(tmp_path):
     assert len(closures) == len(result.output.closures) == result.output.n_loop_closures
     n_closures = int(re.search(r"(\d+) loop closures", (out / "log.txt").read_text()).group(1))
     assert len(closures) == n_closures > 0
-    local = {int(r["node"]): np.array([float(r["local_x"]), float(r["local_y"])]) for r in csv.DictReader((out / "matches.csv").open())}
+    local = {int(r["node"]): np.array([float(r["local_x"]), float(r["local_y"])])
+             for r in csv.DictReader((out / "matches.csv").open())}
     limit = float(re.search(r"verified_max_residual_m: ([0-9.]+)", (out / "config.yaml").read_text()).group(1))
     for r in closures:
         # The correction is the closure's local-frame pose of the node (the submap's origin
@@ -134,7 +135,8 @@ def test_the_run_folder_lists_the_loop_closures(tmp_path):
         implied = np.array([o[0] + np.cos(o[2]) * rel[0] - np.sin(o[2]) * rel[1],
                             o[1] + np.sin(o[2]) * rel[0] + np.cos(o[2]) * rel[1]])
         assert float(r["correction_m"]) == pytest.approx(np.hypot(*(implied - local[int(r["node"])])), abs=2e-4)
-        assert int(r["submap_first_node"]) <= int(r["submap_last_node"]) < int(r["node"]) or int(r["node"]) < int(r["submap_first_node"])
+        first, last, node = int(r["submap_first_node"]), int(r["submap_last_node"]), int(r["node"])
+        assert first <= last and not first <= node <= last  # a node closes against a submap it is not in
         assert int(r["accepted"]) == int(float(r["residual_m"]) <= limit)
     # Against the truth the flight carries: the closures are right within a few cm and degrees (the
     # local heading drifts 2 deg with the planted gyro bias, and a submap frame is fitted rigidly).

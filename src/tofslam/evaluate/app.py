@@ -17,6 +17,7 @@ from __future__ import annotations
 import csv
 import io
 import json
+import sys
 from dataclasses import dataclass, field, fields, is_dataclass
 from pathlib import Path
 from typing import Any
@@ -506,6 +507,23 @@ def analysed_runs(runs: list[Path], analyse):
             print(f"{run.name}: skipped: {exc}")
             continue
         yield run, result
+
+
+def analyse_run_dirs(paths: list[Path], analyse, needs: str) -> list[tuple[Path, Any]] | None:
+    """``(run, analyse(run))`` for every run folder named by ``paths`` (:func:`run_folders`; a run
+    that ``analyse`` refuses is printed as skipped), for the benchmark scripts. None, after a one-line
+    error on stderr, when a path is not a folder or no run could be analysed (``needs``: what a run
+    must have, for that error)."""
+    try:
+        runs = run_folders(paths)
+    except EvaluationError as exc:
+        print(f"error: {exc}", file=sys.stderr)
+        return None
+    done = list(analysed_runs(runs, analyse))
+    if not done:
+        print(f"error: no run with {needs} found", file=sys.stderr)
+        return None
+    return done
 
 
 def load_metrics(run_dir: Path) -> dict:
