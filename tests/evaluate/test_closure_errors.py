@@ -89,6 +89,10 @@ def test_a_missing_or_malformed_closures_file_is_a_clear_error(tmp_path):
     (tmp_path / "closures.csv").write_text(text.replace(",0.01,", ",small,", 1))
     with pytest.raises(EvaluationError, match=r"closures.csv: line 2: residual_m 'small' is not a number"):
         closure_errors(tmp_path)
+    (tmp_path / "closures.csv").write_text(text)
+    (tmp_path / "ground_truth_matched.tum").write_text("# t x y z qx qy qz qw\n0.25 0 0 0 0 0 0 1\n")
+    with pytest.raises(EvaluationError, match="matches.csv: 0 matched nodes have a truth in ground_truth_matched.tum"):
+        closure_errors(tmp_path)
     (tmp_path / "closures.csv").unlink()
     with pytest.raises(EvaluationError, match="closures.csv: missing"):
         closure_errors(tmp_path)

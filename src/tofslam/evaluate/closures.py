@@ -80,7 +80,8 @@ def closure_errors(run_dir: Path) -> ClosureErrors:
     """Each closure of ``run_dir`` against the truth (see the module docstring).
 
     Raises:
-        EvaluationError: a missing or malformed closures.csv, matches.csv or ground_truth_matched.tum.
+        EvaluationError: a missing or malformed closures.csv, matches.csv or ground_truth_matched.tum,
+            or fewer than two matched nodes with a truth.
     """
     run_dir = Path(run_dir)
     cpath, mpath, tpath = run_dir / CLOSURES_FILE, run_dir / MATCHES_FILE, run_dir / TRUTH_FILE
@@ -95,6 +96,8 @@ def closure_errors(run_dir: Path) -> ClosureErrors:
     at = {int(s): i for i, s in enumerate(truth.stamps_ns.tolist())}
     idx = np.array([at.get(int(s), -1) for s in m["stamp_ns"]], np.int64)
     keep = idx >= 0
+    if keep.sum() < 2:
+        raise EvaluationError(f"{mpath}: {int(keep.sum())} matched nodes have a truth in {tpath.name}; need 2")
     nodes = m["node"][keep].astype(np.int64)
     local = np.column_stack([m["local_x"][keep], m["local_y"][keep], m["local_yaw"][keep]])
     gt = np.column_stack([truth.positions_xyz[idx[keep], :2], ypr_from_wxyz(truth.quats_wxyz[idx[keep]])[:, 0]])
