@@ -25,7 +25,7 @@ from pathlib import Path
 import numpy as np
 
 from tofslam.errors import EvaluationError
-from tofslam.evaluate.consistency import MATCHES_FILE, TRUTH_FILE, _read_matches
+from tofslam.evaluate.consistency import MATCHES_FILE, TRUTH_FILE, _read_matches, run_files
 from tofslam.evaluate.thesis import wrap_angle_rad
 from tofslam.geometry import ypr_from_wxyz
 from tofslam.io.tum import read_tum
@@ -83,11 +83,7 @@ def closure_errors(run_dir: Path) -> ClosureErrors:
         EvaluationError: a missing or malformed closures.csv, matches.csv or ground_truth_matched.tum,
             or fewer than two matched nodes with a truth.
     """
-    run_dir = Path(run_dir)
-    cpath, mpath, tpath = run_dir / CLOSURES_FILE, run_dir / MATCHES_FILE, run_dir / TRUTH_FILE
-    for p in (cpath, mpath, tpath):
-        if not p.is_file():
-            raise EvaluationError(f"{p}: missing (a `tofslam slam` run of a recording with ground truth writes it)")
+    cpath, mpath, tpath = run_files(run_dir, CLOSURES_FILE, MATCHES_FILE, TRUTH_FILE)
     cl = _read_closures(cpath)
     m = _read_matches(mpath)
     if "node" not in m:

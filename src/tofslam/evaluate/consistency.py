@@ -63,6 +63,19 @@ class ConsistencyReport:
     predictions: list[Consistency]
 
 
+def run_files(run_dir: Path, *names: str) -> tuple[Path, ...]:
+    """The paths of ``names`` in ``run_dir``.
+
+    Raises:
+        EvaluationError: one of them is missing (naming it).
+    """
+    paths = tuple(Path(run_dir) / n for n in names)
+    for p in paths:
+        if not p.is_file():
+            raise EvaluationError(f"{p}: missing (a `tofslam slam` run of a recording with ground truth writes it)")
+    return paths
+
+
 def _read_matches(path: Path) -> dict[str, np.ndarray]:
     with open(path, newline="") as f:
         rows = list(csv.DictReader(f))
@@ -127,11 +140,7 @@ def match_consistency(run_dir: Path, window_s: float = 3.0) -> ConsistencyReport
         EvaluationError: no matches.csv or no ground_truth_matched.tum in ``run_dir``, or too few
             nodes with a truth.
     """
-    run_dir = Path(run_dir)
-    mpath, tpath = run_dir / MATCHES_FILE, run_dir / TRUTH_FILE
-    for p in (mpath, tpath):
-        if not p.is_file():
-            raise EvaluationError(f"{p}: missing (a `tofslam slam` run of a recording with ground truth writes it)")
+    mpath, tpath = run_files(run_dir, MATCHES_FILE, TRUTH_FILE)
     c = _read_matches(mpath)
     truth = read_tum(tpath)
     at = {int(s): i for i, s in enumerate(truth.stamps_ns.tolist())}

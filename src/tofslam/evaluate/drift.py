@@ -35,7 +35,7 @@ from pathlib import Path
 import numpy as np
 
 from tofslam.errors import EvaluationError
-from tofslam.evaluate.consistency import MATCHES_FILE, TRUTH_FILE, _read_matches
+from tofslam.evaluate.consistency import MATCHES_FILE, TRUTH_FILE, _read_matches, run_files
 from tofslam.evaluate.thesis import OffsetCompensation, wrap_angle_rad
 from tofslam.geometry import Trajectory, ypr_from_wxyz
 from tofslam.io.tum import parse_stamp_ns, read_tum
@@ -176,11 +176,7 @@ def drift_anatomy(run_dir: Path, window_s: float = 5.0, top: int = 3) -> DriftAn
     """
     if not window_s > 0:
         raise EvaluationError(f"window {window_s} s: expected a positive number of seconds")
-    run_dir = Path(run_dir)
-    qpath, mpath, tpath = run_dir / QUALITY_FILE, run_dir / MATCHES_FILE, run_dir / TRUTH_FILE
-    for p in (qpath, mpath, tpath):
-        if not p.is_file():
-            raise EvaluationError(f"{p}: missing (a `tofslam slam` run of a recording with ground truth writes it)")
+    qpath, mpath, tpath = run_files(run_dir, QUALITY_FILE, MATCHES_FILE, TRUTH_FILE)
     truth = read_tum(tpath)
     at = {int(s): i for i, s in enumerate(truth.stamps_ns.tolist())}
 
