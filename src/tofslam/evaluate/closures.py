@@ -55,6 +55,8 @@ class ClosureErrors:
 
 
 def _compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """2D pose composition a * b, yaw unwrapped. tofslam.slam.local_builder.compose is the same (it
+    wraps); importing it would make the evaluation load the SLAM's grid and matcher modules."""
     c, s = math.cos(a[2]), math.sin(a[2])
     return np.array([a[0] + c * b[0] - s * b[1], a[1] + s * b[0] + c * b[1], a[2] + b[2]])
 
@@ -97,7 +99,7 @@ def closure_errors(run_dir: Path) -> ClosureErrors:
     nodes = m["node"][keep].astype(np.int64)
     local = np.column_stack([m["local_x"][keep], m["local_y"][keep], m["local_yaw"][keep]])
     gt = np.column_stack([truth.positions_xyz[idx[keep], :2], ypr_from_wxyz(truth.quats_wxyz[idx[keep]])[:, 0]])
-    t_s = (m["stamp_ns"][keep] - (m["stamp_ns"][0] if len(m["stamp_ns"]) else 0)) * 1e-9
+    t_s = (m["stamp_ns"][keep] - m["stamp_ns"][0]) * 1e-9
     row_of = {int(n): i for i, n in enumerate(nodes.tolist())}
 
     frames: dict[int, np.ndarray | None] = {}
