@@ -324,6 +324,29 @@ def test_rotor_drag_along_a_direction_corrects_only_that_direction():
         assert abs(nav.velocity[1]) < 0.05
 
 
+def test_the_open_direction_is_turned_into_the_body_frame_by_the_matched_yaw():
+    # The matches read the yaw 30 deg off the heading (the matched yaw's slow error, held fixed
+    # here): the direction they leave open is given in their frame, where the body x axis points
+    # at 30 deg. Turned by the matched yaw it is the cruise's axis and the drag finds the cruise
+    # speed; turned by the navigator's heading it would be 30 deg off and give (0.9, 0.52) m/s.
+    mu, v, off = 0.15, 1.2, math.radians(30.0)
+    t, gyro, acc = _drag_flight(mu, v, 0.0)
+    loose = np.diag([1e4, 1e4, 1e-4])
+    noise = replace(NOISE, initial_velocity_sigma=2.0, initial_accel_bias_sigma=0.01, rotor_drag_per_s=mu,
+                    rotor_drag_sigma=0.01, map_yaw_sigma=math.radians(1.0), map_yaw_time_s=1e9)
+    nav = InertialNavigator(_ns(t), gyro, acc, noise, max_gap_s=0.1)
+    nav.x[16] = off
+    nav.P[15, :] = nav.P[:, 15] = 0.0
+    for k in range(1, 40):
+        stamp = T0 + k * 250_000_000
+        z = nav.predict_pose(stamp)
+        z[2] = nav.map_yaw
+        nav.update_pose(stamp, z, loose, drag_direction=np.array([math.cos(off), math.sin(off)]))
+    assert nav.map_yaw == pytest.approx(off, abs=1e-4) and abs(nav.yaw) < 1e-4
+    assert nav.velocity[0] == pytest.approx(v, abs=0.05)
+    assert abs(nav.velocity[1]) < 0.05
+
+
 def test_the_drag_coefficient_comes_from_the_config_or_vehicle_yaml_beside_the_recording(tmp_path):
     from tofslam.slam.app import _rotor_drag
     from tofslam.slam.config import family_defaults
