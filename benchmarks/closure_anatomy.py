@@ -9,8 +9,9 @@ runs/* are taken). Per run: the closures the final graph accepted (residual with
 truth (tofslam.evaluate.closures: the closure's pose of its node, carried into the truth frame by
 its submap's own local-to-truth fit, minus the node's truth): the RMS and worst of translation and
 yaw, how many accepted ones are wrong by more than WRONG metres (the graph believed them) and how
-many overruled ones are within it (the graph refused a right one); then the TOP accepted closures
-with the largest error. A robust kernel that bounds the pull of an overruled closure does not
+many overruled ones are within it (the graph refused a right one); for a run whose closures are
+shaped (``loop_closure.weak_direction_from``), the errors along and across each closure's weak
+direction; then the TOP accepted closures with the largest error. A robust kernel that bounds the pull of an overruled closure does not
 remove it: many overruled ones, all far off, still turn the graph (see drift_anatomy.py's heading).
 """
 
@@ -55,6 +56,16 @@ def main(argv: list[str] | None = None) -> int:
               f"{int((~acc & (err <= args.wrong)).sum())} overruled but within it")
         print("  " + _group("accepted", err[acc], c.error_yaw_rad[acc]))
         print("  " + _group("overruled", err[~acc], c.error_yaw_rad[~acc]))
+        shaped = np.isfinite(c.weak_sigma_m)
+        if shaped.any():
+            along, across = c.error_along_weak_m, c.error_across_weak_m
+            parts = []
+            for name, sel in (("accepted", shaped & acc), ("overruled", shaped & ~acc)):
+                if sel.any():
+                    parts.append(f"{name} {np.sqrt(np.mean(along[sel]**2)) * 100:.1f} along / "
+                                 f"{np.sqrt(np.mean(across[sel]**2)) * 100:.1f} across cm RMS")
+            print(f"  against their weak direction (median sigma along it {np.median(c.weak_sigma_m[shaped]) * 100:.1f} cm): "
+                  + "; ".join(parts))
         order = [i for i in np.argsort(-err) if acc[i]][:args.top]
         for i in order:
             print(f"  {c.t_s[i]:7.1f} s node {c.node[i]:4d} -> submap {c.submap[i]:2d}: "

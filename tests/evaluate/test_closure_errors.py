@@ -26,7 +26,8 @@ def _inverse(a):
 def _write(tmp_path, closures):
     """Truth: 40 nodes round a 3 m circle, one every 0.5 s. Local poses: the truth in the local frame
     (T_LOCAL), nodes 20-39 after a slip (DRIFT): submap 0 holds nodes 0-19, submap 1 nodes 20-39.
-    ``closures``: (node, submap, offset (3,) of the matched pose from the map's own, in the node's frame, accepted)."""
+    ``closures``: (node, submap, offset (3,) of the matched pose from the map's own, in the node's frame, accepted
+    [, weak direction in degrees, submap frame])."""
     k = np.arange(40)
     a = k * 2 * math.pi / 40
     truth = np.column_stack([3 * np.cos(a), 3 * np.sin(a), a + math.pi / 2])
@@ -47,13 +48,14 @@ def _write(tmp_path, closures):
     origins = {0: np.array([local[0, 0], local[0, 1], 0.0]), 1: np.array([local[20, 0], local[20, 1], 0.0])}
     spans = {0: (0, 19), 1: (20, 39)}
     rows = [",".join(CLOSURE_COLUMNS)]
-    for node, sm, offset, accepted in closures:
+    for node, sm, offset, accepted, *weak in closures:
         # Where the submap's own map puts the node (its walls were drawn with or without the slip).
         in_map = _compose(T_LOCAL, truth[node]) if sm == 0 else _compose(T_LOCAL, _compose(DRIFT, truth[node]))
         rel = _compose(_inverse(origins[sm]), _compose(in_map, offset))
         o = origins[sm]
         rows.append(",".join([t[node], str(node), str(sm), *map(str, spans[sm]), *(f"{v:.9f}" for v in o),
-                              *(f"{v:.9f}" for v in rel), "0", "0", "0.8", "0.01", str(int(accepted))]))
+                              *(f"{v:.9f}" for v in rel), "0", "0", "0.8", "0.01", str(int(accepted)),
+                              *((f"{weak[0]:.6f}", "0.3") if weak else ("", ""))]))
     (tmp_path / "closures.csv").write_text("\n".join(rows) + "\n")
     return truth
 
@@ -96,3 +98,29 @@ def test_a_missing_or_malformed_closures_file_is_a_clear_error(tmp_path):
     (tmp_path / "closures.csv").unlink()
     with pytest.raises(EvaluationError, match="closures.csv: missing"):
         closure_errors(tmp_path)
+
+
+def test_a_closures_error_splits_along_and_across_its_weak_direction(tmp_path):
+    # 6 cm along node 36's true heading; its weak direction given in the submap's frame, which is
+    # the local one (turned 30 deg from the truth's): all of the error is along it. Node 8's 4 cm
+    # to its right, with the same weak direction as node 36's, is across it by |cos| of the angle
+    # between the two headings. Node 5 is isotropic (NaN).
+    truth = _write(tmp_path, [(36, 0, np.array([0.06, 0.0, 0.0]), True, math.degrees(truth_heading(36) + T_LOCAL[2])),
+                              (8, 1, np.array([0.0, -0.04, 0.0]), True, math.degrees(truth_heading(36) + T_LOCAL[2])),
+                              (5, 1, np.zeros(3), True)])
+    ce = closure_errors(tmp_path)
+    assert ce.error_along_weak_m[0] == pytest.approx(0.06, abs=1e-6)
+    assert ce.error_across_weak_m[0] == pytest.approx(0.0, abs=1e-6)
+    assert ce.weak_sigma_m[0] == pytest.approx(0.3)
+    # Node 8's error is 4 cm at its heading - 90 deg; submap 1's frame (after the slip) turns the
+    # given direction by the slip too.
+    d = truth[36, 2] - DRIFT[2]
+    e = truth[8, 2] - math.pi / 2
+    assert ce.error_along_weak_m[1] == pytest.approx(0.04 * abs(math.cos(e - d)), abs=1e-6)
+    assert ce.error_across_weak_m[1] == pytest.approx(0.04 * abs(math.sin(e - d)), abs=1e-6)
+    assert np.isnan(ce.weak_sigma_m[2]) and np.isnan(ce.error_along_weak_m[2])
+
+
+def truth_heading(node):
+    """The fixture's true heading of ``node`` (40 nodes round the circle, tangent to it)."""
+    return node * 2 * math.pi / 40 + math.pi / 2

@@ -138,6 +138,7 @@ def test_the_run_folder_lists_the_loop_closures(tmp_path):
         first, last, node = int(r["submap_first_node"]), int(r["submap_last_node"]), int(r["node"])
         assert first <= last and not first <= node <= last  # a node closes against a submap it is not in
         assert int(r["accepted"]) == int(float(r["residual_m"]) <= limit)
+        assert r["weak_sigma_m"] == r["weak_dir_deg"] == ""  # isotropic closures (weak_direction_from: none)
     # Against the truth the flight carries: the closures are right within a few cm and degrees (the
     # local heading drifts 2 deg with the planted gyro bias, and a submap frame is fitted rigidly).
     from tofslam.evaluate.closures import closure_errors

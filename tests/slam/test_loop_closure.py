@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 
 from tofslam.slam.config import family_defaults
 from tofslam.slam.grid import ProbabilityGrid
@@ -173,3 +174,123 @@ def test_the_end_of_run_judgement_keeps_the_flags_of_the_nodes_it_is_told_to(pla
     flagged = {i for i in range(n) if "unverified" in graph._nodes[i].flags}
     assert flagged == set(range(20, 26))
     assert graph._nodes[22].flags == ["low_score", "unverified"]
+
+
+def test_a_closures_sigma_along_its_weak_direction_follows_the_information_ratio():
+    from tofslam.slam.pose_graph import closure_weak_sigma
+
+    assert closure_weak_sigma(1.0, 0.05, 0.5) == pytest.approx(0.05)
+    assert closure_weak_sigma(0.25, 0.05, 0.5) == pytest.approx(0.10)  # sigma / sqrt(ratio)
+    assert closure_weak_sigma(1e-6, 0.05, 0.5) == pytest.approx(0.5)  # capped
+    assert closure_weak_sigma(0.0, 0.05, 0.5) == pytest.approx(0.5)
+
+
+def test_a_loose_closure_pulls_across_its_weak_direction_and_hardly_along_it():
+    # Submap fixed at the origin; the node held at (0, 0, 90 deg) by a 0.1 m prior; a closure puts
+    # it at (1, 1) with its match loose along the submap's x (sigma 0.5 m, 0.05 m across). The
+    # optimum is each axis's weighted mean: y = 0.01 / (0.01 + 0.0025) = 0.8, x = 0.01 / (0.01 +
+    # 0.25) = 0.038. Turned by the node's heading the wrong way, x and y would swap.
+    import gtsam
+
+    from tofslam.slam.pose_graph import LoopClosure, _S, _X
+
+    cfg = family_defaults("multizone").model_copy(deep=True)
+    cfg.loop_closure.huber_k = 1e3  # quadratic throughout: the closed form holds
+    graph = PoseGraph(cfg, np.random.default_rng(0))
+    c = LoopClosure(0, 0, np.array([1.0, 1.0, math.pi / 2]), 0.8, np.array([1.0, 0.0]), 0.5)
+    g = gtsam.NonlinearFactorGraph()
+    g.add(gtsam.PriorFactorPose2(_S(0), gtsam.Pose2(0, 0, 0), gtsam.noiseModel.Isotropic.Sigma(3, 1e-6)))
+    g.add(gtsam.PriorFactorPose2(_X(0), gtsam.Pose2(0, 0, math.pi / 2),
+                                 gtsam.noiseModel.Diagonal.Sigmas(np.array([0.1, 0.1, 1e-6]))))
+    g.add(graph._closure_factor(c))
+    v = gtsam.Values()
+    v.insert(_S(0), gtsam.Pose2(0, 0, 0))
+    v.insert(_X(0), gtsam.Pose2(0, 0, math.pi / 2))
+    p = gtsam.LevenbergMarquardtOptimizer(g, v, gtsam.LevenbergMarquardtParams()).optimize().atPose2(_X(0))
+    assert p.y() == pytest.approx(0.8, abs=1e-3)
+    assert p.x() == pytest.approx(0.01 / 0.26, abs=1e-3)
+    # Isotropic (no weak direction, or an untied node's closure in the last optimization): both axes at 0.8.
+    for iso in (graph._closure_factor(LoopClosure(0, 0, c.relative_pose, 0.8)), graph._closure_factor(c, isotropic=True)):
+        g.replace(2, iso)
+        p = gtsam.LevenbergMarquardtOptimizer(g, v, gtsam.LevenbergMarquardtParams()).optimize().atPose2(_X(0))
+        assert p.x() == pytest.approx(0.8, abs=1e-3) and p.y() == pytest.approx(0.8, abs=1e-3)
+
+
+def _straight_run(planar_scan_xy, world, path, cfg):
+    """Nodes 0-9 along ``path`` make submap 0 (finished), node 10 starts submap 1 and is searched
+    against submap 0. Returns the graph."""
+    g = cfg.grid
+    poses = np.array(path)
+
+    def submap(k, origin):
+        return Submap(k, origin, ProbabilityGrid(0.05, origin[:2], 4.0, g.hit_probability, g.miss_probability,
+                                                 g.min_probability, g.max_probability, g.unknown_probability,
+                                                 g.match_floor_probability))
+
+    sms = [submap(0, np.array([poses[0, 0], poses[0, 1], 0.0])), submap(1, poses[10].copy())]
+    graph = PoseGraph(cfg, np.random.default_rng(0))
+    for i, pose in enumerate(poses):
+        scan = _scan(planar_scan_xy(world, pose, n=120, reach=2.0))
+        k = 0 if i < 10 else 1
+        hits = transform_xy(pose, scan.hits_xy.astype(float))
+        sms[k].grid.insert(np.tile(pose[:2], (len(hits), 1)), hits, np.ones(len(hits), bool), 0.6)
+        sms[k].num_scans += 1
+        sms[k].node_ids.append(i)
+        node = _node(i, pose, scan, [k])
+        graph.add_node(node, sms[: k + 1])
+        if i == 9:
+            sms[0].finished = True
+            graph.on_submap_finished(sms[0])
+    graph.search_new_node(node)  # node 10, back over submap 0's ground
+    return graph
+
+
+def _shaped_cfg():
+    cfg = family_defaults("multizone").model_copy(deep=True)
+    cfg.loop_closure.sampling_ratio = 1.0
+    cfg.loop_closure.max_distance_m = 3.0
+    cfg.loop_closure.weak_direction_from = "either"
+    cfg.loop_closure.max_weak_sigma_m = 0.5
+    return cfg
+
+
+CORRIDOR_PATH = [(2.0 + 0.1 * i, 0.1, 0.0) for i in range(11)]
+
+
+def test_a_closure_in_a_corridor_is_loose_along_it_and_one_in_a_room_is_not(planar_scan_xy):
+    from tofslam.slam.synthetic import corridor_world
+
+    cfg = _shaped_cfg()
+    out = {}
+    for name, world, path in (("corridor", corridor_world(12.0, 1.6), CORRIDOR_PATH),
+                              ("room", box_world(), [(-0.5 + 0.1 * i, 0.1, 0.0) for i in range(11)])):
+        graph = _straight_run(planar_scan_xy, world, path, cfg)
+        (c,) = [c for c in graph.closures if c.node == 10]
+        out[name] = c
+    corridor, room = out["corridor"], out["room"]
+    assert abs(corridor.weak_direction[0]) > 0.99  # along the corridor (x)
+    assert corridor.weak_sigma_m > 0.3
+    assert room.weak_sigma_m < 0.15
+
+
+def test_an_untied_nodes_closure_keeps_its_full_pull_along_the_weak_direction(planar_scan_xy):
+    # The corridor closure of node 10, put 0.3 m along the corridor from its truth: shaped, it hardly moves the
+    # node against its intra-submap and odometry constraints; for a node passed as untied it
+    # pulls as an isotropic one (the intra constraints themselves are not loosened here).
+    from dataclasses import replace
+
+    from tofslam.slam.synthetic import corridor_world
+
+    cfg = _shaped_cfg()
+    cfg.pose_graph.untied_intra_sigma_m = None
+    moved = {}
+    for untied in (frozenset(), frozenset({10})):
+        graph = _straight_run(planar_scan_xy, corridor_world(12.0, 1.6), CORRIDOR_PATH, cfg)
+        i = next(j for j, c in enumerate(graph.closures) if c.node == 10)
+        c = graph.closures[i]
+        # Node 10's true pose (3.0, 0.1, 0) in submap 0's frame (origin (2.0, 0.1, 0)), 0.3 m on.
+        graph.closures[i] = replace(c, relative_pose=np.array([1.0 + 0.3, 0.0, 0.0]))
+        x0 = graph.node_global[10][0]
+        graph.optimize(loosen=untied)
+        moved[bool(untied)] = graph.node_global[10][0] - x0
+    assert moved[True] > 3 * moved[False] > 0

@@ -11,8 +11,10 @@ gets wrong that the map it was matched against does not explain.
 
 From ``closures.csv`` (the run's closures, as the final graph judged them), ``matches.csv`` (the
 local poses) and ``ground_truth_matched.tum``. A closure whose submap has fewer than two matched
-nodes with a truth, or whose node has none, is left out. Written by hand: evo and the thesis
-metric compare trajectories, not the constraints that made them.
+nodes with a truth, or whose node has none, is left out. Where the run shaped its closures
+(``loop_closure.weak_direction_from``: closures.csv's ``weak_dir_deg``), the error is also split
+along and across the direction the closure's match constrained least. Written by hand: evo and
+the thesis metric compare trajectories, not the constraints that made them.
 """
 
 from __future__ import annotations
@@ -33,13 +35,16 @@ from tofslam.io.tum import read_tum
 CLOSURES_FILE = "closures.csv"
 _NEED = ("node", "submap", "submap_first_node", "submap_last_node", "origin_x", "origin_y", "origin_yaw",
          "rel_x", "rel_y", "rel_yaw", "residual_m", "accepted")
+_OPTIONAL = ("weak_dir_deg", "weak_sigma_m")
 
 
 @dataclass(frozen=True)
 class ClosureErrors:
     """Per closure (those with a truth): its node's seconds from the first matched node, node and
     submap indices, error against the truth (xy in metres, ground-truth frame; yaw in radians,
-    wrapped), the final graph's residual (metres) and whether it accepted the closure."""
+    wrapped), the final graph's residual (metres) and whether it accepted the closure; the unit
+    vector of its weak direction in the ground-truth frame and its sigma along it (NaN where the
+    closure is isotropic, or the run predates the columns)."""
 
     t_s: np.ndarray
     node: np.ndarray
@@ -48,10 +53,23 @@ class ClosureErrors:
     error_yaw_rad: np.ndarray
     residual_m: np.ndarray
     accepted: np.ndarray
+    weak_direction_xy: np.ndarray
+    weak_sigma_m: np.ndarray
 
     @property
     def error_m(self) -> np.ndarray:
         return np.hypot(self.error_xy[:, 0], self.error_xy[:, 1])
+
+    @property
+    def error_along_weak_m(self) -> np.ndarray:
+        """(C,) |error| along the weak direction (NaN without one)."""
+        return np.abs((self.error_xy * self.weak_direction_xy).sum(axis=1))
+
+    @property
+    def error_across_weak_m(self) -> np.ndarray:
+        """(C,) |error| across the weak direction (NaN without one)."""
+        d = self.weak_direction_xy
+        return np.abs(self.error_xy[:, 1] * d[:, 0] - self.error_xy[:, 0] * d[:, 1])
 
 
 def _compose(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -74,6 +92,15 @@ def _read_closures(path: Path) -> dict[str, np.ndarray]:
                 vals.append(float(r[key]))
             except ValueError:
                 raise EvaluationError(f"{path}: line {line_no}: {key} '{r[key]}' is not a number") from None
+        cols[key] = np.array(vals, float)
+    for key in _OPTIONAL:  # empty (or absent) where the closure is isotropic
+        vals = []
+        for line_no, r in enumerate(rows, start=2):
+            v = r.get(key) or ""
+            try:
+                vals.append(float(v) if v.strip() else math.nan)
+            except ValueError:
+                raise EvaluationError(f"{path}: line {line_no}: {key} '{v}' is not a number") from None
         cols[key] = np.array(vals, float)
     return cols
 
@@ -118,7 +145,7 @@ def closure_errors(run_dir: Path) -> ClosureErrors:
                 frames[k] = np.array([mg[0] - (c * ml[0] - s * ml[1]), mg[1] - (s * ml[0] + c * ml[1]), th])
         return frames[k]
 
-    out = {k: [] for k in ("t", "node", "submap", "exy", "eyaw", "res", "acc")}
+    out = {k: [] for k in ("t", "node", "submap", "exy", "eyaw", "res", "acc", "wdir", "wsig")}
     for i in range(len(cl["node"])):
         n, k = int(cl["node"][i]), int(cl["submap"][i])
         a = frame(k, int(cl["submap_first_node"][i]), int(cl["submap_last_node"][i]))
@@ -135,6 +162,10 @@ def closure_errors(run_dir: Path) -> ClosureErrors:
         out["eyaw"].append(float(wrap_angle_rad(np.array([est[2] - gt[r, 2]]))[0]))
         out["res"].append(cl["residual_m"][i])
         out["acc"].append(bool(cl["accepted"][i]))
+        w = math.radians(cl["weak_dir_deg"][i]) + origin[2] + a[2]  # submap frame -> truth frame
+        out["wdir"].append((math.cos(w), math.sin(w)))
+        out["wsig"].append(cl["weak_sigma_m"][i])
     return ClosureErrors(np.array(out["t"], float), np.array(out["node"], np.int64), np.array(out["submap"], np.int64),
                          np.array(out["exy"], float).reshape(-1, 2), np.array(out["eyaw"], float),
-                         np.array(out["res"], float), np.array(out["acc"], bool))
+                         np.array(out["res"], float), np.array(out["acc"], bool),
+                         np.array(out["wdir"], float).reshape(-1, 2), np.array(out["wsig"], float))

@@ -453,13 +453,15 @@ def _matches_csv(out: SlamOutput) -> str:
 
 CLOSURE_COLUMNS = ["t", "node", "submap", "submap_first_node", "submap_last_node", "origin_x", "origin_y",
                    "origin_yaw", "rel_x", "rel_y", "rel_yaw", "correction_m", "correction_yaw_deg", "score",
-                   "residual_m", "accepted"]
+                   "residual_m", "accepted", "weak_dir_deg", "weak_sigma_m"]
 
 
 def _closures_csv(out: SlamOutput) -> str:
     """One row per loop closure in the final graph: the node's pose in the submap's frame as matched
     (the frame is the local one moved to the submap's origin), how far that moves the node from its
-    local pose (the correction the closure asks for), and what the optimized graph made of it."""
+    local pose (the correction the closure asks for), what the optimized graph made of it, and with
+    ``loop_closure.weak_direction_from`` the direction its match constrained least (degrees, submap
+    frame) and its sigma along it."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(CLOSURE_COLUMNS)
@@ -472,6 +474,8 @@ def _closures_csv(out: SlamOutput) -> str:
             f"{math.hypot(*(implied[:2] - n.pose_local[:2])):.4f}",
             f"{math.degrees(wrap_angle(float(implied[2] - n.pose_local[2]))):.4f}",
             f"{c.score:.4f}", f"{c.residual_m:.4f}", int(c.accepted),
+            *(("", "") if c.weak_direction is None or c.weak_sigma_m is None else
+              (f"{math.degrees(math.atan2(c.weak_direction[1], c.weak_direction[0])):.2f}", f"{c.weak_sigma_m:.4f}")),
         ])
     return buf.getvalue()
 

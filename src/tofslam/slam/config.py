@@ -394,7 +394,15 @@ class LoopClosureConfig(StrictModel):
     min_hits: int = Field(20, ge=3, description="nodes with fewer hits are not searched")
     skip_degenerate: bool = Field(True, description="do not search nodes whose scan is degenerate (corridor aliasing)")
     huber_k: float = Field(1.0, gt=0.0, description="robust kernel threshold in standard deviations")
-    translation_sigma_m: float = Field(0.05, gt=0.0)
+    translation_sigma_m: float = Field(
+        0.05, gt=0.0, description="a closure's translation sigma (along its best-constrained direction with weak_direction_from)")
+    weak_direction_from: Literal["none", "gradient", "geometric", "either"] = Field(
+        "none",
+        description="shape a closure's translation covariance by its own match (criteria as matcher.degeneracy_from): "
+                    "along the least-constrained direction the sigma is translation_sigma_m / sqrt(ratio of the "
+                    "translation information's eigenvalues), at most max_weak_sigma_m; none = isotropic",
+    )
+    max_weak_sigma_m: float = Field(0.5, gt=0.0, description="cap of a closure's sigma along its least-constrained direction")
     rotation_sigma_deg: float = Field(1.0, gt=0.0)
     optimize_every_n_nodes: int = Field(30, ge=0, description="0 = optimize only at the end")
     final_search_flagged: bool = Field(

@@ -8,7 +8,10 @@ Variables are the 2D poses of trajectory nodes and of submaps (``gtsam.Pose2``).
 * odometry/IMU constraints between consecutive nodes (local relative motion, IMU yaw);
 * loop closures found by branch-and-bound matching of a node against a finished submap
   (Hess et al. 2016, section V), refined by least squares, with a robust Huber kernel
-  (``gtsam.noiseModel.Robust``) so a wrong closure cannot pull the map apart;
+  (``gtsam.noiseModel.Robust``) so a wrong closure cannot pull the map apart; with
+  ``loop_closure.weak_direction_from`` a closure is looser along the direction its own match
+  constrains least (a corridor's length, a long wall), by its information's eigenvalue ratio
+  (:func:`closure_weak_sigma`);
 * a prior on the first submap to fix the gauge.
 
 With ``pose_graph.heading_drift_min_span_s`` the intra-submap and odometry yaw lose the drift
@@ -53,7 +56,7 @@ from tofslam.slam.config import SlamConfig
 from tofslam.slam.diagnostics import heading_drift
 from tofslam.slam.grid import logit
 from tofslam.slam.local_builder import UNCERTAIN_FLAGS, Node, Submap, compose, inverse, rot2, wrap_angle
-from tofslam.slam.matching import match_least_squares
+from tofslam.slam.matching import GEOMETRIC_CRITERIA, degeneracy_of, match_least_squares
 
 
 CONFLICT_MARGIN_CELLS = 1
@@ -118,6 +121,21 @@ class LoopClosure:
     submap: int
     relative_pose: np.ndarray
     score: float
+    weak_direction: np.ndarray | None = None
+    weak_sigma_m: float | None = None
+
+
+def closure_weak_sigma(ratio: float, sigma_m: float, max_sigma_m: float) -> float:
+    """A closure's translation sigma along its match's least-constrained direction: ``sigma_m`` (the
+    best-constrained direction's) over the square root of the information's eigenvalue ``ratio``
+    (smallest / largest), so both directions carry the match's own proportion; at most
+    ``max_sigma_m`` (and never below ``sigma_m``).
+
+    Why: in office-c's 24 m corridor 60-65 % of the closures were more than 15 cm off the truth,
+    nearly all of it along the weak direction (those were 142 cm RMS off along it, 13 cm across);
+    an isotropic 5 cm closure pulls as hard along a corridor as across it.
+    """
+    return float(min(max(sigma_m / math.sqrt(max(ratio, 1e-12)), sigma_m), max(max_sigma_m, sigma_m)))
 
 
 class PoseGraph:
@@ -130,6 +148,9 @@ class PoseGraph:
         self.submap_global: dict[int, np.ndarray] = {}
         self.pyramids: dict[int, PrecomputedGrids] = {}
         self.closures: list[LoopClosure] = []
+        # Each closure's factor, built once (its pose and noise never change):
+        # (node, submap, isotropic) -> (closure, factor).
+        self._closure_factors: dict[tuple[int, int, bool], tuple[LoopClosure, object]] = {}
         self.n_searches = 0
         self.n_optimizations = 0
         self._nodes: list[Node] = []
@@ -236,14 +257,21 @@ class PoseGraph:
             return
         sm = self._submaps[k]
         m = self.cfg.matcher
+        shape = lc.weak_direction_from
         refined = match_least_squares(
             sm.grid.match, sm.grid.origin_xy - sm.origin_pose[:2], sm.grid.resolution_m, sm.grid.unknown_prob,
             pts, found.pose, found.pose, m.occupied_space_weight, m.translation_weight, m.rotation_weight,
             m.max_iterations, known=sm.grid.known if m.skip_unknown else None, wall_window=m.wall_window_cells,
+            geometric_window=max(m.wall_window_cells, 2) if shape in GEOMETRIC_CRITERIA else 0,
         )
         rel = refined.pose.copy()
         rel[2] = wrap_angle(rel[2])
-        self.closures.append(LoopClosure(node.index, k, rel, float(found.score)))
+        weak_dir = weak_sigma = None
+        if shape != "none":
+            deg = degeneracy_of(refined, shape, m.degeneracy_ratio)
+            weak_dir = deg.direction_xy
+            weak_sigma = closure_weak_sigma(deg.ratio, lc.translation_sigma_m, lc.max_weak_sigma_m)
+        self.closures.append(LoopClosure(node.index, k, rel, float(found.score), weak_dir, weak_sigma))
 
     def _finished_ns(self, k: int) -> int:
         """Stamp of submap ``k``'s last node (node indices are their positions in the list)."""
@@ -495,12 +523,29 @@ class PoseGraph:
         return [gtsam.BetweenFactorPose2(_S(k), _X(n.index), _p2(_less_yaw(rel, self.heading_drift_rad_s, dt_ns)), noise)
                 for k, rel, dt_ns in rels]
 
+    def _closure_factor(self, c: LoopClosure, isotropic: bool = False):
+        """The closure's robust (Huber) between factor, submap to node (``isotropic``: without its
+        weak direction)."""
+        lc = self.cfg.loop_closure
+        s, r = lc.translation_sigma_m, math.radians(lc.rotation_sigma_deg)
+        if isotropic or c.weak_direction is None or c.weak_sigma_m is None:
+            base = gtsam.noiseModel.Diagonal.Sigmas(np.array([s, s, r]))
+        else:
+            # The factor's error is in the node's frame (Pose2's local coordinates): the weak
+            # direction, found in the submap's frame, turned by the node's heading in it.
+            d = rot2(-float(c.relative_pose[2])) @ c.weak_direction
+            cov = np.diag([s**2, s**2, r**2])
+            cov[:2, :2] += (c.weak_sigma_m**2 - s**2) * np.outer(d, d)
+            base = gtsam.noiseModel.Gaussian.Covariance(cov)
+        noise = gtsam.noiseModel.Robust.Create(gtsam.noiseModel.mEstimator.Huber.Create(lc.huber_k), base)
+        return gtsam.BetweenFactorPose2(_S(c.submap), _X(c.node), _p2(c.relative_pose), noise)
+
     def optimize(self, loosen: frozenset[int] = frozenset()) -> None:
         """Build the factor graph from all constraints and optimize it (updates global poses).
 
         Args:
             loosen: nodes whose intra-submap constraints are at least ``pose_graph.untied_intra_sigma_m``
-                loose (none when that is null).
+                loose (none when that is null), and whose closures are isotropic (no weak direction).
         """
         cfg = self.cfg
         pg = cfg.pose_graph
@@ -551,13 +596,14 @@ class PoseGraph:
                 f = gtsam.BetweenFactorPose2(_X(a.index), _X(b.index), _p2(_less_yaw(rel, rate, dt_ns)), odo)
                 cached = self._odometry_factors[(a.index, b.index)] = (rel, dt_ns, rate, f)
             graph.add(cached[3])
-        lc = cfg.loop_closure
-        base = gtsam.noiseModel.Diagonal.Sigmas(
-            np.array([lc.translation_sigma_m, lc.translation_sigma_m, math.radians(lc.rotation_sigma_deg)])
-        )
-        robust = gtsam.noiseModel.Robust.Create(gtsam.noiseModel.mEstimator.Huber.Create(lc.huber_k), base)
         for c in self.closures:
-            graph.add(gtsam.BetweenFactorPose2(_S(c.submap), _X(c.node), _p2(c.relative_pose), robust))
+            # An untied node's closures keep their full pull: its stretch drifted (along the
+            # direction its scans left open, mostly), and they are what can bring it back.
+            key = (c.node, c.submap, c.node in loosen)
+            cached = self._closure_factors.get(key)
+            if cached is None or cached[0] is not c:
+                cached = self._closure_factors[key] = (c, self._closure_factor(c, isotropic=key[2]))
+            graph.add(cached[1])
         params = gtsam.LevenbergMarquardtParams()
         params.setMaxIterations(pg.max_iterations)
         result = gtsam.LevenbergMarquardtOptimizer(graph, values, params).optimize()

@@ -30,6 +30,9 @@ class ClosureRecord:
         relative_pose: (3,) the node's pose in the submap's frame, as matched.
         score: branch-and-bound score; residual_m: distance between the closure's pose of the node
             and the optimized one; accepted: residual within ``loop_closure.verified_max_residual_m``.
+        weak_direction: (2,) unit vector (submap frame) its match constrained least, and
+            weak_sigma_m: its translation sigma along it (``loop_closure.weak_direction_from``; None
+            when the closure is isotropic).
     """
 
     node: int
@@ -41,6 +44,8 @@ class ClosureRecord:
     score: float
     residual_m: float
     accepted: bool
+    weak_direction: np.ndarray | None = None
+    weak_sigma_m: float | None = None
 
 
 @dataclass(frozen=True)
@@ -180,5 +185,6 @@ class Slam2D:
         for c, r in zip(g.closures, residuals):
             sm = self.local.submaps[c.submap]
             out.append(ClosureRecord(c.node, c.submap, min(sm.node_ids), max(sm.node_ids), sm.origin_pose.copy(),
-                                     np.asarray(c.relative_pose, float).copy(), float(c.score), float(r), bool(r <= limit)))
+                                     np.asarray(c.relative_pose, float).copy(), float(c.score), float(r), bool(r <= limit),
+                                     c.weak_direction, c.weak_sigma_m))
         return tuple(out)
