@@ -112,8 +112,8 @@ loop_closure:
   skip_degenerate: true
   huber_k: 1.0
   translation_sigma_m: 0.05
-  weak_direction_from: none
-  max_weak_sigma_m: 0.5
+  weak_direction_from: either
+  max_weak_sigma_m: 0.2
   rotation_sigma_deg: 1.0
   optimize_every_n_nodes: 30
   final_search_flagged: true

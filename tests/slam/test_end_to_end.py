@@ -127,6 +127,8 @@ def test_the_run_folder_lists_the_loop_closures(tmp_path):
     local = {int(r["node"]): np.array([float(r["local_x"]), float(r["local_y"])])
              for r in csv.DictReader((out / "matches.csv").open())}
     limit = float(re.search(r"verified_max_residual_m: ([0-9.]+)", (out / "config.yaml").read_text()).group(1))
+    cap = float(re.search(r"max_weak_sigma_m: ([0-9.]+)", (out / "config.yaml").read_text()).group(1))
+    assert re.search(r"weak_direction_from: either", (out / "config.yaml").read_text())
     for r in closures:
         # The correction is the closure's local-frame pose of the node (the submap's origin
         # composed with the matched relative pose) against the node's local pose.
@@ -138,7 +140,9 @@ def test_the_run_folder_lists_the_loop_closures(tmp_path):
         first, last, node = int(r["submap_first_node"]), int(r["submap_last_node"]), int(r["node"])
         assert first <= last and not first <= node <= last  # a node closes against a submap it is not in
         assert int(r["accepted"]) == int(float(r["residual_m"]) <= limit)
-        assert r["weak_sigma_m"] == r["weak_dir_deg"] == ""  # isotropic closures (weak_direction_from: none)
+        # The multizone family shapes its closures: sigma along the weak direction between the
+        # closure's translation sigma and the cap in config.yaml.
+        assert 0.05 - 1e-9 <= float(r["weak_sigma_m"]) <= cap + 1e-9 and -180.0 <= float(r["weak_dir_deg"]) <= 180.0
     # Against the truth the flight carries: the closures are right within a few cm and degrees (the
     # local heading drifts 2 deg with the planted gyro bias, and a submap frame is fitted rigidly).
     from tofslam.evaluate.closures import closure_errors

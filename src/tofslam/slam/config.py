@@ -541,6 +541,26 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         # 11.8/21.0/16.3/15.9/10.4 cm against its 18.66 target). Not for the sparse family: a cut
         # there (dropping from 3.46 m) measured 13 x 2x2 9.1/9.3/11.2 -> 17.7/18.4/13.4 cm.
         "filter": {"drop_reach_smear_m": 0.5},
+        # A closure is loose along the direction its own match constrained least (by the ratio of
+        # its translation information's eigenvalues, the gradient's or the walls' whichever is
+        # lower, at most 0.2 m), except an untied node's in the last optimization. In office-c's
+        # 24 m corridor 60-65 % of the closures were over 15 cm off the truth, nearly all of it
+        # along that direction (those were 142 cm RMS off along it, 13 cm across, seed 3's 7 x 3x3
+        # row). Measured
+        # on the 14 multizone rows (tofslam study, cumulated RMS summed; mean tracked share):
+        # thesis-2d seeds 0-2 392.0 -> 381.8 cm (0.980 -> 0.981), targets 38 -> 37 of 42 (13 x
+        # 3x3 220 ms 4 m at seed 2 7.1 -> 7.4 against 7.33), thesis-b no longer lost at seed 0
+        # (35.9 -> 31.6 cm); held-out seeds 3-4 259.7 -> 259.9 cm, targets 25 of 28 either way;
+        # thesis-2d-physical seeds 0-2 693.2 -> 671.6 cm (0.962 -> 0.968), held-out 3-4 713.6 ->
+        # 702.2 cm; thesis-b seeds 3-5 98.2 -> 96.1 cm, but seed 3's worst error crosses 0.5 m
+        # (0.49 m before; 10.7 s above it now); office-c seeds 0-4 2356 -> 2220 cm, tracked share
+        # 0.395 -> 0.427, runs lost 13 -> 14 (914 -> 822 s lost). A 0.5 m cap: 390.6 / 2193 cm,
+        # thesis-b lost at seed 0, office-c 16 lost; 0.1 m: office-c 2276 cm, 16 lost; the
+        # untied nodes' closures shaped too (0.2 m): 388.4 cm, thesis-b lost at seed 0; the walls'
+        # ratio alone (0.5 m): 389.4 / 2207 cm. Dropping the closures whose walls' ratio is under
+        # 0.1 instead: thesis-b seed 0 84.7 cm on a single run. Not for the sparse family (1x1 and
+        # 2x2 rows, thesis-2d seeds 0-2: 104 -> 117 cm) or the dense one (5.5 / 5.1 -> 6.4 / 5.3 cm).
+        "loop_closure": {"weak_direction_from": "either", "max_weak_sigma_m": 0.2},
     },
     "dense": {
         # The thesis's dense settings (section 4.2.1.1): z band -0.10..0.50 m, min range 0.4 m;
