@@ -11,8 +11,9 @@ its submap's own local-to-truth fit, minus the node's truth): the RMS and worst 
 yaw, how many accepted ones are wrong by more than WRONG metres (the graph believed them) and how
 many overruled ones are within it (the graph refused a right one); for a run whose closures are
 shaped (``loop_closure.weak_direction_from``), the errors along and across each closure's weak
-direction; then the TOP accepted closures with the largest error. A robust kernel that bounds the pull of an overruled closure does not
-remove it: many overruled ones, all far off, still turn the graph (see drift_anatomy.py's heading).
+direction; then the TOP accepted closures with the largest error. A robust kernel that bounds
+the pull of an overruled closure does not remove it: many overruled ones, all far off, still turn
+the graph (see drift_anatomy.py's heading).
 """
 
 from __future__ import annotations

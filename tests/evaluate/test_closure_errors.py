@@ -121,6 +121,14 @@ def test_a_closures_error_splits_along_and_across_its_weak_direction(tmp_path):
     assert np.isnan(ce.weak_sigma_m[2]) and np.isnan(ce.error_along_weak_m[2])
 
 
+def test_a_malformed_weak_sigma_is_a_one_line_error_naming_the_file_and_line(tmp_path):
+    _write(tmp_path, [(36, 0, np.zeros(3), True, 10.0)])
+    path = tmp_path / "closures.csv"
+    path.write_text(path.read_text().replace(",0.3\n", ",wide\n"))
+    with pytest.raises(EvaluationError, match=r"closures.csv: line 2: weak_sigma_m 'wide' is not a number"):
+        closure_errors(tmp_path)
+
+
 def truth_heading(node):
     """The fixture's true heading of ``node`` (40 nodes round the circle, tangent to it)."""
     return node * 2 * math.pi / 40 + math.pi / 2

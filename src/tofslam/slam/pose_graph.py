@@ -109,12 +109,15 @@ def _arr(p: gtsam.Pose2) -> np.ndarray:
 
 @dataclass(frozen=True)
 class LoopClosure:
-    """An accepted node-to-submap constraint.
+    """A node-to-submap constraint found by the search (the final graph may overrule it).
 
     Attributes:
         node: node index; submap: submap index.
         relative_pose: (3,) node pose in the submap frame.
         score: branch-and-bound score (0..1).
+        weak_direction: (2,) unit vector (submap frame) the closure's match constrained least, and
+            weak_sigma_m: its translation sigma along it (:func:`closure_weak_sigma`); both None for
+            an isotropic closure (``loop_closure.weak_direction_from: none``).
     """
 
     node: int

@@ -32,7 +32,8 @@ class ClosureRecord:
             and the optimized one; accepted: residual within ``loop_closure.verified_max_residual_m``.
         weak_direction: (2,) unit vector (submap frame) its match constrained least, and
             weak_sigma_m: its translation sigma along it (``loop_closure.weak_direction_from``; None
-            when the closure is isotropic).
+            when the closure is isotropic). An untied node's closures were isotropic in the last
+            optimization whatever these say.
     """
 
     node: int
