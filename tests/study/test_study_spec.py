@@ -171,13 +171,23 @@ def test_inherited_rows_keep_their_relative_paths(tmp_path):
     assert spec.rows[0].layout == str((sub / "eight.yaml").resolve())
 
 
-def test_office_c_study_resolves_its_mission_and_needs_no_thesis_figures():
+@pytest.mark.parametrize("name", ["office-c", "warehouse-d"])
+def test_an_unseen_building_study_resolves_its_mission_and_needs_no_thesis_figures(name):
     bench = Path(__file__).resolve().parents[2] / "benchmarks"
-    spec, _ = load_study(bench / "studies" / "office-c.yaml")
-    assert spec.simulation["mission"] == str((bench / "worlds" / "office-c.csv").resolve())
-    assert all(r.world == str((bench / "worlds" / "office-c.yaml").resolve()) for r in spec.rows)
+    spec, _ = load_study(bench / "studies" / f"{name}.yaml")
+    assert spec.simulation["mission"] == str((bench / "worlds" / f"{name}.csv").resolve())
+    assert all(r.world == str((bench / "worlds" / f"{name}.yaml").resolve()) for r in spec.rows)
     assert {r.thesis.outcome for r in spec.rows} == {"not run"} and spec.rows[0].thesis.cell() == "not run"
     assert spec.sim_config(spec.rows[0].world).mission == spec.simulation["mission"]
+    # Its mission is flyable in its building (the planner's clearance check raises otherwise).
+    from tofslam.sim.app import resolve_mission
+    from tofslam.sim.planner import check_mission_clearance, plan_reference
+    from tofslam.world import load_world
+
+    cfg = spec.sim_config(spec.rows[0].world)
+    world = load_world(spec.rows[0].world)
+    mission = resolve_mission(cfg, world)
+    assert check_mission_clearance(mission, plan_reference(mission, cfg.planner), world, cfg.planner) >= 0.3
 
 
 def test_unknown_study_and_row_are_named():
