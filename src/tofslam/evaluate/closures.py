@@ -85,20 +85,13 @@ def _read_closures(path: Path) -> dict[str, np.ndarray]:
     if rows and any(k not in rows[0] for k in _NEED):
         raise EvaluationError(f"{path}: missing columns {', '.join(k for k in _NEED if k not in rows[0])}")
     cols = {}
-    for key in _NEED:
-        vals = []
-        for line_no, r in enumerate(rows, start=2):
-            try:
-                vals.append(float(r[key]))
-            except ValueError:
-                raise EvaluationError(f"{path}: line {line_no}: {key} '{r[key]}' is not a number") from None
-        cols[key] = np.array(vals, float)
-    for key in _OPTIONAL:  # empty (or absent) where the closure is isotropic
+    for key in (*_NEED, *_OPTIONAL):
+        optional = key in _OPTIONAL  # empty (or absent) where the closure is isotropic: NaN
         vals = []
         for line_no, r in enumerate(rows, start=2):
             v = r.get(key) or ""
             try:
-                vals.append(float(v) if v.strip() else math.nan)
+                vals.append(math.nan if optional and not v.strip() else float(v))
             except ValueError:
                 raise EvaluationError(f"{path}: line {line_no}: {key} '{v}' is not a number") from None
         cols[key] = np.array(vals, float)
