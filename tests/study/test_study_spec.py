@@ -229,3 +229,16 @@ def test_still_air_study_is_thesis_2d_thesis_b_row_without_wind():
     assert calm.model_dump(exclude={"disturbances"}) == windy.model_dump(exclude={"disturbances"})
     assert calm.disturbances.model_dump(exclude={"wind_std_mps"}) == windy.disturbances.model_dump(exclude={"wind_std_mps"})
     assert [t.max_error_m for t in still.rules_for(row.name)] == [0.5]
+
+
+def test_warehouse_still_air_study_is_warehouse_d_without_wind():
+    studies = Path(__file__).resolve().parents[2] / "benchmarks" / "studies"
+    still, _ = load_study(studies / "warehouse-d-still-air.yaml")
+    base, _ = load_study(studies / "warehouse-d.yaml")
+    assert still.name == "warehouse-d-still-air" and [r.model_dump() for r in still.rows] == [r.model_dump() for r in base.rows]
+    for row in still.rows[1:]:  # the first is the dense row
+        assert still.emulate_config(row).model_dump() == base.emulate_config(row).model_dump()
+    calm, windy = still.sim_config(row.world), base.sim_config(row.world)
+    assert calm.disturbances.wind_std_mps == 0.0 and windy.disturbances.wind_std_mps > 0.0
+    assert calm.model_dump(exclude={"disturbances"}) == windy.model_dump(exclude={"disturbances"})
+    assert calm.disturbances.model_dump(exclude={"wind_std_mps"}) == windy.disturbances.model_dump(exclude={"wind_std_mps"})
