@@ -115,6 +115,7 @@ loop_closure:
   weak_direction_from: none
   max_weak_sigma_m: 0.5
   rotation_sigma_deg: 1.0
+  split_yaw: false
   optimize_every_n_nodes: 90
   final_search_flagged: true
   unverified_after_s: 2.0

@@ -115,6 +115,7 @@ loop_closure:
   weak_direction_from: either
   max_weak_sigma_m: 0.2
   rotation_sigma_deg: 1.0
+  split_yaw: true
   optimize_every_n_nodes: 30
   final_search_flagged: true
   unverified_after_s: 2.0

@@ -194,26 +194,69 @@ def test_a_loose_closure_pulls_across_its_weak_direction_and_hardly_along_it():
 
     from tofslam.slam.pose_graph import LoopClosure, _S, _X
 
-    cfg = family_defaults("multizone").model_copy(deep=True)
-    cfg.loop_closure.huber_k = 1e3  # quadratic throughout: the closed form holds
-    graph = PoseGraph(cfg, np.random.default_rng(0))
     c = LoopClosure(0, 0, np.array([1.0, 1.0, math.pi / 2]), 0.8, np.array([1.0, 0.0]), 0.5)
-    g = gtsam.NonlinearFactorGraph()
-    g.add(gtsam.PriorFactorPose2(_S(0), gtsam.Pose2(0, 0, 0), gtsam.noiseModel.Isotropic.Sigma(3, 1e-6)))
-    g.add(gtsam.PriorFactorPose2(_X(0), gtsam.Pose2(0, 0, math.pi / 2),
-                                 gtsam.noiseModel.Diagonal.Sigmas(np.array([0.1, 0.1, 1e-6]))))
-    g.add(graph._closure_factor(c))
     v = gtsam.Values()
     v.insert(_S(0), gtsam.Pose2(0, 0, 0))
     v.insert(_X(0), gtsam.Pose2(0, 0, math.pi / 2))
-    p = gtsam.LevenbergMarquardtOptimizer(g, v, gtsam.LevenbergMarquardtParams()).optimize().atPose2(_X(0))
-    assert p.y() == pytest.approx(0.8, abs=1e-3)
-    assert p.x() == pytest.approx(0.01 / 0.26, abs=1e-3)
-    # Isotropic (no weak direction, or an untied node's closure in the last optimization): both axes at 0.8.
-    for iso in (graph._closure_factor(LoopClosure(0, 0, c.relative_pose, 0.8)), graph._closure_factor(c, isotropic=True)):
-        g.replace(2, iso)
-        p = gtsam.LevenbergMarquardtOptimizer(g, v, gtsam.LevenbergMarquardtParams()).optimize().atPose2(_X(0))
-        assert p.x() == pytest.approx(0.8, abs=1e-3) and p.y() == pytest.approx(0.8, abs=1e-3)
+
+    def optimum(graph, closure, isotropic=False):
+        g = gtsam.NonlinearFactorGraph()
+        g.add(gtsam.PriorFactorPose2(_S(0), gtsam.Pose2(0, 0, 0), gtsam.noiseModel.Isotropic.Sigma(3, 1e-6)))
+        g.add(gtsam.PriorFactorPose2(_X(0), gtsam.Pose2(0, 0, math.pi / 2),
+                                     gtsam.noiseModel.Diagonal.Sigmas(np.array([0.1, 0.1, 1e-6]))))
+        factors = graph._closure_factor(closure, isotropic)
+        for f in factors if isinstance(factors, list) else [factors]:
+            g.add(f)
+        return gtsam.LevenbergMarquardtOptimizer(g, v, gtsam.LevenbergMarquardtParams()).optimize().atPose2(_X(0))
+
+    # One factor, or the translation's and the yaw's apart (loop_closure.split_yaw): the same shape.
+    for split in (False, True):
+        cfg = family_defaults("multizone").model_copy(deep=True)
+        cfg.loop_closure.huber_k = 1e3  # quadratic throughout: the closed form holds
+        cfg.loop_closure.split_yaw = split
+        graph = PoseGraph(cfg, np.random.default_rng(0))
+        p = optimum(graph, c)
+        assert p.y() == pytest.approx(0.8, abs=1e-3)
+        assert p.x() == pytest.approx(0.01 / 0.26, abs=1e-3)
+        # Isotropic (no weak direction, or an untied node's closure in the last optimization): both axes at 0.8.
+        for p in (optimum(graph, LoopClosure(0, 0, c.relative_pose, 0.8)), optimum(graph, c, isotropic=True)):
+            assert p.x() == pytest.approx(0.8, abs=1e-3) and p.y() == pytest.approx(0.8, abs=1e-3)
+
+
+def test_a_split_closure_off_in_yaw_keeps_its_translations_pull():
+    # Submap fixed at the origin; the node held at (0, 0) by a 0.1 m prior, its yaw fixed at 0; a
+    # closure puts it at (0.05, 0.05) but 10 deg turned (sigmas 0.05 m, 1 deg, Huber at 1 sigma).
+    # Split, the translation factor is inside its kernel's quadratic zone and gives the weighted
+    # mean 0.05 * 0.01 / (0.01 + 0.0025) = 0.04 on each axis, while the yaw factor alone is
+    # down-weighted. As one factor the 10-sigma yaw error scales the whole closure's weight down
+    # about tenfold: 0.014.
+    import gtsam
+
+    from tofslam.slam.pose_graph import LoopClosure, _S, _X
+
+    def optimum(split, yaw_sigma):
+        cfg = family_defaults("multizone").model_copy(deep=True)
+        cfg.loop_closure.split_yaw = split
+        factors = PoseGraph(cfg, np.random.default_rng(0))._closure_factor(
+            LoopClosure(0, 0, np.array([0.05, 0.05, math.radians(10.0)]), 0.8))
+        g = gtsam.NonlinearFactorGraph()
+        g.add(gtsam.PriorFactorPose2(_S(0), gtsam.Pose2(0, 0, 0), gtsam.noiseModel.Isotropic.Sigma(3, 1e-6)))
+        g.add(gtsam.PriorFactorPose2(_X(0), gtsam.Pose2(0, 0, 0),
+                                     gtsam.noiseModel.Diagonal.Sigmas(np.array([0.1, 0.1, yaw_sigma]))))
+        for f in factors if split else [factors]:
+            g.add(f)
+        v = gtsam.Values()
+        v.insert(_S(0), gtsam.Pose2(0, 0, 0))
+        v.insert(_X(0), gtsam.Pose2(0, 0, 0))
+        return gtsam.LevenbergMarquardtOptimizer(g, v, gtsam.LevenbergMarquardtParams()).optimize().atPose2(_X(0))
+
+    p = optimum(True, 1e-6)
+    assert p.x() == pytest.approx(0.04, abs=1e-3) and p.y() == pytest.approx(0.04, abs=1e-3)
+    p = optimum(False, 1e-6)
+    assert 0.01 < p.x() < 0.02 and 0.01 < p.y() < 0.02
+    # With the node's yaw free (a 1 deg prior) the split yaw factor still pulls it, robustly: about
+    # 1 deg of the 10, not the 5 deg of a quadratic mean.
+    assert 0.5 < math.degrees(optimum(True, math.radians(1.0)).theta()) < 2.0
 
 
 def _straight_run(planar_scan_xy, world, path, cfg):

@@ -404,6 +404,12 @@ class LoopClosureConfig(StrictModel):
     )
     max_weak_sigma_m: float = Field(0.5, gt=0.0, description="cap of a closure's sigma along its least-constrained direction")
     rotation_sigma_deg: float = Field(1.0, gt=0.0)
+    split_yaw: bool = Field(
+        False,
+        description="a closure's translation and yaw are two factors, each with its own robust kernel, so that a closure "
+                    "off in yaw keeps its translation's pull (false: one factor, one kernel). Family defaults: multizone "
+                    "and sparse true, dense false (its row measured the same either way: 19.3 cm over thesis-2d seeds 0-2)",
+    )
     optimize_every_n_nodes: int = Field(30, ge=0, description="0 = optimize only at the end")
     final_search_flagged: bool = Field(
         True,
@@ -560,7 +566,15 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         # ratio alone (0.5 m): 389.4 / 2207 cm. Dropping the closures whose walls' ratio is under
         # 0.1 instead: thesis-b seed 0 84.7 cm on a single run. Not for the sparse family (1x1 and
         # 2x2 rows, thesis-2d seeds 0-2: 104 -> 117 cm) or the dense one (5.5 / 5.1 -> 6.4 / 5.3 cm).
-        "loop_closure": {"weak_direction_from": "either", "max_weak_sigma_m": 0.2},
+        # Each closure's translation and yaw are two factors, each robust on its own
+        # (loop_closure.split_yaw): the physical model's closures are 2.5 deg RMS off in yaw (up
+        # to 15), and as one factor such a yaw error took the translation's pull away with it.
+        # Measured on the same sets, one factor -> two: thesis-2d 381.8 -> 384.4 cm, targets 37
+        # -> 38 of 42; held-out 259.9 -> 256.8 cm, 25 -> 26 of 28; thesis-b seeds 3-5 96.1 ->
+        # 95.4 cm, seed 3's worst 0.56 -> 0.49 m (all three under 0.5 m); physical 671.6 -> 687.9
+        # cm, held-out 702.2 -> 683.0 cm (all rows tracked either way); office-c 2220 -> 2190
+        # cm, tracked share 0.427 -> 0.446, runs lost 14 either way.
+        "loop_closure": {"weak_direction_from": "either", "max_weak_sigma_m": 0.2, "split_yaw": True},
     },
     "dense": {
         # The thesis's dense settings (section 4.2.1.1): z band -0.10..0.50 m, min range 0.4 m;
@@ -610,7 +624,10 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         # One or four zones per sensor cannot fill a fine grid: 1x1 diverged on 3 and 5 cm cells
         # (2x2 measured 15.7 cm on 5 cm, 22.8 cm on 10 cm; 1x1 58 cm on 10 cm).
         "grid": {"resolution_m": 0.1},
-        "loop_closure": {"min_hits": 12},
+        # Closures' translation and yaw robust apart (loop_closure.split_yaw; see multizone), measured
+        # on the 1x1 and 2x2 rows: thesis-2d seeds 0-2 103.7 -> 104.5 cm, held-out 3-4 68.4 -> 63.4;
+        # physical 307.0 -> 286.3, held-out 140.4 -> 128.2 cm; targets met the same.
+        "loop_closure": {"min_hits": 12, "split_yaw": True},
         # 13x2x2 measured the same or worse with the multizone prior settings (55.8 vs 55.3 cm at
         # translation_weight 1.5; 88 cm at 0.75): a dozen readings per cycle need the firmer pull
         # and the filter's fused position.

@@ -91,6 +91,10 @@ def _min_sq_distance(points: np.ndarray, x: float, y: float) -> float:
 END_OF_RUN_FLAGS = ("map_conflict", "unverified", "open_drift")
 
 
+_FREE = 1e3
+"""Sigma of a component a factor leaves free (m or rad)."""
+
+
 def _X(i: int) -> int:
     return gtsam.symbol("x", i)
 
@@ -526,7 +530,8 @@ class PoseGraph:
 
     def _closure_factor(self, c: LoopClosure, isotropic: bool = False):
         """The closure's robust (Huber) between factor, submap to node (``isotropic``: without its
-        weak direction)."""
+        weak direction), or with ``loop_closure.split_yaw`` the list of its translation's and its
+        yaw's factors."""
         lc = self.cfg.loop_closure
         s, r = lc.translation_sigma_m, math.radians(lc.rotation_sigma_deg)
         if isotropic or c.weak_direction is None or c.weak_sigma_m is None:
@@ -538,7 +543,18 @@ class PoseGraph:
             cov = np.diag([s**2, s**2, r**2])
             cov[:2, :2] += (c.weak_sigma_m**2 - s**2) * np.outer(d, d)
             base = gtsam.noiseModel.Gaussian.Covariance(cov)
-        noise = gtsam.noiseModel.Robust.Create(gtsam.noiseModel.mEstimator.Huber.Create(lc.huber_k), base)
+        huber = gtsam.noiseModel.mEstimator.Huber.Create(lc.huber_k)
+        if lc.split_yaw:
+            # Two factors, each robust on its own: the translation's (the yaw left free) and the yaw's
+            # (the translation left free), so that a closure off in yaw keeps its translation's pull.
+            cov = base.covariance()
+            t_cov, y_cov = cov.copy(), np.diag([_FREE**2, _FREE**2, cov[2, 2]])
+            t_cov[2, :] = t_cov[:, 2] = 0.0
+            t_cov[2, 2] = _FREE**2
+            return [gtsam.BetweenFactorPose2(_S(c.submap), _X(c.node), _p2(c.relative_pose),
+                                             gtsam.noiseModel.Robust.Create(huber, gtsam.noiseModel.Gaussian.Covariance(k)))
+                    for k in (t_cov, y_cov)]
+        noise = gtsam.noiseModel.Robust.Create(huber, base)
         return gtsam.BetweenFactorPose2(_S(c.submap), _X(c.node), _p2(c.relative_pose), noise)
 
     def optimize(self, loosen: frozenset[int] = frozenset()) -> None:
@@ -609,7 +625,8 @@ class PoseGraph:
             cached = self._closure_factors.get(key)
             if cached is None or cached[0] is not c:
                 cached = self._closure_factors[key] = (c, self._closure_factor(c, isotropic=key[2]))
-            graph.add(cached[1])
+            for f in (cached[1] if isinstance(cached[1], list) else [cached[1]]):
+                graph.add(f)
         params = gtsam.LevenbergMarquardtParams()
         params.setMaxIterations(pg.max_iterations)
         result = gtsam.LevenbergMarquardtOptimizer(graph, values, params).optimize()
