@@ -204,8 +204,7 @@ def test_a_loose_closure_pulls_across_its_weak_direction_and_hardly_along_it():
         g.add(gtsam.PriorFactorPose2(_S(0), gtsam.Pose2(0, 0, 0), gtsam.noiseModel.Isotropic.Sigma(3, 1e-6)))
         g.add(gtsam.PriorFactorPose2(_X(0), gtsam.Pose2(0, 0, math.pi / 2),
                                      gtsam.noiseModel.Diagonal.Sigmas(np.array([0.1, 0.1, 1e-6]))))
-        factors = graph._closure_factor(closure, isotropic)
-        for f in factors if isinstance(factors, list) else [factors]:
+        for f in graph._closure_factors(closure, isotropic):
             g.add(f)
         return gtsam.LevenbergMarquardtOptimizer(g, v, gtsam.LevenbergMarquardtParams()).optimize().atPose2(_X(0))
 
@@ -237,13 +236,14 @@ def test_a_split_closure_off_in_yaw_keeps_its_translations_pull():
     def optimum(split, yaw_sigma):
         cfg = family_defaults("multizone").model_copy(deep=True)
         cfg.loop_closure.split_yaw = split
-        factors = PoseGraph(cfg, np.random.default_rng(0))._closure_factor(
+        factors = PoseGraph(cfg, np.random.default_rng(0))._closure_factors(
             LoopClosure(0, 0, np.array([0.05, 0.05, math.radians(10.0)]), 0.8))
         g = gtsam.NonlinearFactorGraph()
         g.add(gtsam.PriorFactorPose2(_S(0), gtsam.Pose2(0, 0, 0), gtsam.noiseModel.Isotropic.Sigma(3, 1e-6)))
         g.add(gtsam.PriorFactorPose2(_X(0), gtsam.Pose2(0, 0, 0),
                                      gtsam.noiseModel.Diagonal.Sigmas(np.array([0.1, 0.1, yaw_sigma]))))
-        for f in factors if split else [factors]:
+        assert len(factors) == (2 if split else 1)
+        for f in factors:
             g.add(f)
         v = gtsam.Values()
         v.insert(_S(0), gtsam.Pose2(0, 0, 0))

@@ -151,9 +151,9 @@ class PoseGraph:
         self.submap_global: dict[int, np.ndarray] = {}
         self.pyramids: dict[int, PrecomputedGrids] = {}
         self.closures: list[LoopClosure] = []
-        # Each closure's factor, built once (its pose and noise never change):
-        # (node, submap, isotropic) -> (closure, factor).
-        self._closure_factors: dict[tuple[int, int, bool], tuple[LoopClosure, object]] = {}
+        # Each closure's factors, built once (its pose and noise never change):
+        # (node, submap, isotropic) -> (closure, factors).
+        self._closure_factor_cache: dict[tuple[int, int, bool], tuple[LoopClosure, list]] = {}
         self.n_searches = 0
         self.n_optimizations = 0
         self._nodes: list[Node] = []
@@ -528,10 +528,9 @@ class PoseGraph:
         return [gtsam.BetweenFactorPose2(_S(k), _X(n.index), _p2(_less_yaw(rel, self.heading_drift_rad_s, dt_ns)), noise)
                 for k, rel, dt_ns in rels]
 
-    def _closure_factor(self, c: LoopClosure, isotropic: bool = False):
+    def _closure_factors(self, c: LoopClosure, isotropic: bool = False) -> list:
         """The closure's robust (Huber) between factor, submap to node (``isotropic``: without its
-        weak direction), or with ``loop_closure.split_yaw`` the list of its translation's and its
-        yaw's factors."""
+        weak direction); with ``loop_closure.split_yaw`` its translation's and its yaw's."""
         lc = self.cfg.loop_closure
         s, r = lc.translation_sigma_m, math.radians(lc.rotation_sigma_deg)
         if isotropic or c.weak_direction is None or c.weak_sigma_m is None:
@@ -555,7 +554,7 @@ class PoseGraph:
                                              gtsam.noiseModel.Robust.Create(huber, gtsam.noiseModel.Gaussian.Covariance(k)))
                     for k in (t_cov, y_cov)]
         noise = gtsam.noiseModel.Robust.Create(huber, base)
-        return gtsam.BetweenFactorPose2(_S(c.submap), _X(c.node), _p2(c.relative_pose), noise)
+        return [gtsam.BetweenFactorPose2(_S(c.submap), _X(c.node), _p2(c.relative_pose), noise)]
 
     def optimize(self, loosen: frozenset[int] = frozenset()) -> None:
         """Build the factor graph from all constraints and optimize it (updates global poses).
@@ -622,10 +621,10 @@ class PoseGraph:
             # An untied node's closures keep their full pull: its stretch drifted (along the
             # direction its scans left open, mostly), and they are what can bring it back.
             key = (c.node, c.submap, c.node in loosen)
-            cached = self._closure_factors.get(key)
+            cached = self._closure_factor_cache.get(key)
             if cached is None or cached[0] is not c:
-                cached = self._closure_factors[key] = (c, self._closure_factor(c, isotropic=key[2]))
-            for f in (cached[1] if isinstance(cached[1], list) else [cached[1]]):
+                cached = self._closure_factor_cache[key] = (c, self._closure_factors(c, isotropic=key[2]))
+            for f in cached[1]:
                 graph.add(f)
         params = gtsam.LevenbergMarquardtParams()
         params.setMaxIterations(pg.max_iterations)
