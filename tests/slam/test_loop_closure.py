@@ -257,6 +257,17 @@ def test_a_split_closure_off_in_yaw_keeps_its_translations_pull():
     # With the node's yaw free (a 1 deg prior) the split yaw factor still pulls it, robustly: about
     # 1 deg of the 10, not the 5 deg of a quadratic mean.
     assert 0.5 < math.degrees(optimum(True, math.radians(1.0)).theta()) < 2.0
+    # And each of the two leaves the other's part free: a metre off costs the yaw factor nothing,
+    # 10 deg off costs the translation factor nothing.
+    cfg = family_defaults("multizone").model_copy(deep=True)
+    cfg.loop_closure.split_yaw = True
+    t_factor, y_factor = PoseGraph(cfg, np.random.default_rng(0))._closure_factors(LoopClosure(0, 0, np.zeros(3), 0.8))
+    v = gtsam.Values()
+    v.insert(_S(0), gtsam.Pose2(0, 0, 0))
+    v.insert(_X(0), gtsam.Pose2(1.0, -1.0, 0.0))
+    assert y_factor.error(v) < 1e-5 < t_factor.error(v)
+    v.update(_X(0), gtsam.Pose2(0, 0, math.radians(10.0)))
+    assert t_factor.error(v) < 1e-5 < y_factor.error(v)
 
 
 def _straight_run(planar_scan_xy, world, path, cfg):

@@ -533,28 +533,24 @@ class PoseGraph:
         weak direction); with ``loop_closure.split_yaw`` its translation's and its yaw's."""
         lc = self.cfg.loop_closure
         s, r = lc.translation_sigma_m, math.radians(lc.rotation_sigma_deg)
-        if isotropic or c.weak_direction is None or c.weak_sigma_m is None:
-            base = gtsam.noiseModel.Diagonal.Sigmas(np.array([s, s, r]))
-        else:
+        shaped = not isotropic and c.weak_direction is not None and c.weak_sigma_m is not None
+        cov = np.diag([s**2, s**2, r**2])
+        if shaped:
             # The factor's error is in the node's frame (Pose2's local coordinates): the weak
             # direction, found in the submap's frame, turned by the node's heading in it.
             d = rot2(-float(c.relative_pose[2])) @ c.weak_direction
-            cov = np.diag([s**2, s**2, r**2])
             cov[:2, :2] += (c.weak_sigma_m**2 - s**2) * np.outer(d, d)
-            base = gtsam.noiseModel.Gaussian.Covariance(cov)
-        huber = gtsam.noiseModel.mEstimator.Huber.Create(lc.huber_k)
         if lc.split_yaw:
             # Two factors, each robust on its own: the translation's (the yaw left free) and the yaw's
             # (the translation left free), so that a closure off in yaw keeps its translation's pull.
-            cov = base.covariance()
-            t_cov, y_cov = cov.copy(), np.diag([_FREE**2, _FREE**2, cov[2, 2]])
-            t_cov[2, :] = t_cov[:, 2] = 0.0
+            t_cov, y_cov = cov.copy(), np.diag([_FREE**2, _FREE**2, r**2])
             t_cov[2, 2] = _FREE**2
-            return [gtsam.BetweenFactorPose2(_S(c.submap), _X(c.node), _p2(c.relative_pose),
-                                             gtsam.noiseModel.Robust.Create(huber, gtsam.noiseModel.Gaussian.Covariance(k)))
-                    for k in (t_cov, y_cov)]
-        noise = gtsam.noiseModel.Robust.Create(huber, base)
-        return [gtsam.BetweenFactorPose2(_S(c.submap), _X(c.node), _p2(c.relative_pose), noise)]
+            models = [gtsam.noiseModel.Gaussian.Covariance(k) for k in (t_cov, y_cov)]
+        else:
+            models = [gtsam.noiseModel.Gaussian.Covariance(cov) if shaped else gtsam.noiseModel.Diagonal.Sigmas(np.array([s, s, r]))]
+        huber = gtsam.noiseModel.mEstimator.Huber.Create(lc.huber_k)
+        return [gtsam.BetweenFactorPose2(_S(c.submap), _X(c.node), _p2(c.relative_pose), gtsam.noiseModel.Robust.Create(huber, m))
+                for m in models]
 
     def optimize(self, loosen: frozenset[int] = frozenset()) -> None:
         """Build the factor graph from all constraints and optimize it (updates global poses).
@@ -571,9 +567,10 @@ class PoseGraph:
         graph = gtsam.NonlinearFactorGraph()
         used_submaps = sorted({k for n in nodes for k in n.submaps} | {c.submap for c in self.closures})
         # The last optimization's result is where this one starts (the global poses were read from
-        # it and only new ones were added since); only those are inserted. With the poses read out
-        # at once below, 9 % less time in optimize (cProfile, thesis-a physical 8 x 3x3).
-        values = gtsam.Values(self._values)
+        # it and only new ones were added since); only those are inserted (into it: the result
+        # replaces it). With the poses read out at once below, 9 % less time in optimize (cProfile,
+        # thesis-a physical 8 x 3x3).
+        values = self._values
         for k in used_submaps:
             if not values.exists(_S(k)):
                 values.insert(_S(k), _p2(self.submap_global[k]))
