@@ -6,7 +6,7 @@ import pytest
 from tofslam.slam.config import family_defaults
 from tofslam.slam.grid import ProbabilityGrid
 from tofslam.slam.local_builder import Node, Scan, Submap
-from tofslam.slam.pose_graph import PoseGraph
+from tofslam.slam.pose_graph import PoseGraph, _free_with_neighbourhood
 
 WALL_X = 2.0
 YS = np.linspace(-1.0, 1.0, 81)  # rays 2.5 cm apart: every cell in front of the wall is seen
@@ -100,3 +100,20 @@ def test_the_flag_can_be_switched_off():
     graph.cfg = graph.cfg.model_copy(update={"loop_closure": graph.cfg.loop_closure.model_copy(update={"conflict_share": 0.0})})
     assert graph.mark_map_conflicts() == 0
     assert node.map_conflict > 0.9  # still measured, only not flagged
+
+
+def test_free_with_neighbourhood_is_the_free_mask_eroded_by_the_margin():
+    # 6 x 7 grid, all known and free but one occupied cell at (2, 4) and one unknown cell at (4, 1):
+    # a cell is free with its neighbourhood only if no such cell, and no grid edge, is within 1 cell.
+    known = np.ones((6, 7), np.uint8)
+    prob = np.full((6, 7), 0.2)
+    prob[2, 4] = 0.9
+    known[4, 1] = 0
+    got = _free_with_neighbourhood(known, prob, 0.3, 1)
+    want = np.zeros((6, 7), bool)
+    want[1:5, 1:6] = True  # one cell in from every edge
+    want[1:4, 3:6] = False  # around the occupied cell
+    want[3:5, 1:3] = False  # around the unknown one
+    assert np.array_equal(got, want)
+    # A margin of 0 is the free mask itself.
+    assert np.array_equal(_free_with_neighbourhood(known, prob, 0.3, 0), (known > 0) & (prob < 0.3))

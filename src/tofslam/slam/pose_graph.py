@@ -66,11 +66,9 @@ CONFLICT_MIN_HITS = 5
 """A node's map conflict is judged only when older submaps observed at least this many of its hits."""
 
 
-def _less_yaw(rel: np.ndarray, rate_rad_s: float, dt_ns: int) -> np.ndarray:
-    """``rel`` with the heading drift over ``dt_ns`` taken out of its yaw (a copy)."""
-    out = rel.copy()
-    out[2] -= rate_rad_s * dt_ns * 1e-9
-    return out
+def _less_yaw(rel: tuple[float, float, float], rate_rad_s: float, dt_ns: int) -> gtsam.Pose2:
+    """``rel`` (x, y, yaw) with the heading drift over ``dt_ns`` taken out of its yaw, as a Pose2."""
+    return gtsam.Pose2(rel[0], rel[1], rel[2] - rate_rad_s * dt_ns * 1e-9)
 
 
 @nb.njit(cache=True)
@@ -95,8 +93,11 @@ _FREE = 1e3
 """Sigma of a component a factor leaves free (m or rad)."""
 
 
+_NODE_CHAR = ord("x")
+
+
 def _X(i: int) -> int:
-    return gtsam.symbol("x", i)
+    return gtsam.symbol(chr(_NODE_CHAR), i)
 
 
 def _S(k: int) -> int:
@@ -141,6 +142,20 @@ def closure_weak_sigma(ratio: float, sigma_m: float, max_sigma_m: float) -> floa
     return float(min(max(sigma_m / math.sqrt(max(ratio, 1e-12)), sigma_m), max(max_sigma_m, sigma_m)))
 
 
+def _free_with_neighbourhood(known: np.ndarray, prob: np.ndarray, free_prob: float, margin: int) -> np.ndarray:
+    """(H, W) bool: the cell and every cell within ``margin`` of it known and below ``free_prob``
+    (cells off the grid are not free): the free mask eroded by a (2 margin + 1)^2 square, once per
+    grid rather than once per hit."""
+    h, w = known.shape
+    padded = np.zeros((h + 2 * margin, w + 2 * margin), bool)
+    padded[margin:margin + h, margin:margin + w] = (known > 0) & (prob < free_prob)
+    out = np.ones((h, w), bool)
+    for dr in range(2 * margin + 1):
+        for dc in range(2 * margin + 1):
+            out &= padded[dr:dr + h, dc:dc + w]
+    return out
+
+
 class PoseGraph:
     """Global poses of nodes and submaps, loop-closure search and optimization."""
 
@@ -170,6 +185,7 @@ class PoseGraph:
         self.heading_drift_rad_s = 0.0
         # The last optimization's result (the start of the next one).
         self._values = gtsam.Values()
+        self._value_keys: set[int] = set()  # the keys in _values (a Python set: no call into gtsam per node)
 
     # -- bookkeeping --------------------------------------------------------------------------
     def _local_to_global(self, submap_index: int) -> np.ndarray:
@@ -434,14 +450,7 @@ class PoseGraph:
             who = owner[use][inside]
             row, col = row[inside], col[inside]
             kn = grid.known[row, col] > 0
-            # Free with its whole neighbourhood (cells off the grid are not free).
-            fr = kn.copy()
-            for dr in range(-m, m + 1):
-                for dc in range(-m, m + 1):
-                    r2, c2 = row + dr, col + dc
-                    ok = (r2 >= 0) & (r2 < h) & (c2 >= 0) & (c2 < w)
-                    r2, c2 = np.clip(r2, 0, h - 1), np.clip(c2, 0, w - 1)
-                    fr &= ok & (grid.known[r2, c2] > 0) & (grid.prob[r2, c2] < free_prob)
+            fr = _free_with_neighbourhood(grid.known, grid.prob, free_prob, m)[row, col]
             n_seen = np.bincount(who, weights=kn, minlength=n)
             n_free = np.bincount(who, weights=fr, minlength=n)
             old_seen += np.where(old, n_seen, 0.0)
@@ -504,9 +513,10 @@ class PoseGraph:
         """Indices of the nodes carrying an end-of-run flag (:data:`END_OF_RUN_FLAGS`)."""
         return frozenset(nd.index for nd in self._nodes if any(f in END_OF_RUN_FLAGS for f in nd.flags))
 
-    def _intra_parts(self, n: Node, translation_sigma_m: float) -> tuple[object, list[tuple[int, np.ndarray, int]]]:
-        """The noise of the node's factors to its submaps and, per submap, (index, the node's pose in
-        its frame from local SLAM, nanoseconds since the submap's first node)."""
+    def _intra_parts(self, n: Node, translation_sigma_m: float) -> tuple[object, list[tuple[int, int, tuple, int]]]:
+        """The noise of the node's factors to its submaps and, per submap, (the submap's key, the
+        node's key, the node's pose in its frame from local SLAM as (x, y, yaw), nanoseconds since
+        the submap's first node)."""
         pg = self.cfg.pose_graph
         r_i = math.radians(pg.intra_rotation_sigma_deg)
         cov = np.diag([translation_sigma_m**2, translation_sigma_m**2, r_i**2])
@@ -517,16 +527,17 @@ class PoseGraph:
         for k in n.submaps:
             start_ns = self._started_ns(k)
             dt_ns = n.stamp_ns - start_ns if start_ns is not None else 0
-            parts.append((k, compose(inverse(self._submaps[k].origin_pose), n.pose_local), dt_ns))
+            rel = compose(inverse(self._submaps[k].origin_pose), n.pose_local)
+            parts.append((_S(k), _X(n.index), (float(rel[0]), float(rel[1]), float(rel[2])), dt_ns))
         return gtsam.noiseModel.Gaussian.Covariance(cov), parts
 
-    def _intra(self, n: Node, parts: tuple[object, list[tuple[int, np.ndarray, int]]]) -> list:
+    def _intra(self, parts: tuple[object, list[tuple[int, int, tuple, int]]]) -> list:
         """The node's factors to its submaps. The submap's frame is the local one moved to its origin
         (yaw 0): a node's heading in it carries the drift since the start, the submap's own variable
         the part up to its first node; the drift after that comes out here."""
         noise, rels = parts
-        return [gtsam.BetweenFactorPose2(_S(k), _X(n.index), _p2(_less_yaw(rel, self.heading_drift_rad_s, dt_ns)), noise)
-                for k, rel, dt_ns in rels]
+        rate = self.heading_drift_rad_s
+        return [gtsam.BetweenFactorPose2(s_key, x_key, _less_yaw(rel, rate, dt_ns), noise) for s_key, x_key, rel, dt_ns in rels]
 
     def _closure_factors(self, c: LoopClosure, isotropic: bool = False) -> list:
         """The closure's robust (Huber) between factor, submap to node (``isotropic``: without its
@@ -570,13 +581,12 @@ class PoseGraph:
         # it and only new ones were added since); only those are inserted (into it: the result
         # replaces it). With the poses read out at once below, 9 % less time in optimize (cProfile,
         # thesis-a physical 8 x 3x3).
-        values = self._values
-        for k in used_submaps:
-            if not values.exists(_S(k)):
-                values.insert(_S(k), _p2(self.submap_global[k]))
-        for n in nodes:
-            if not values.exists(_X(n.index)):
-                values.insert(_X(n.index), _p2(self.node_global[n.index]))
+        values, have = self._values, self._value_keys
+        for key, pose in [(_S(k), self.submap_global[k]) for k in used_submaps] + \
+                         [(_X(n.index), self.node_global[n.index]) for n in nodes]:
+            if key not in have:
+                values.insert(key, _p2(pose))
+                have.add(key)
         first = used_submaps[0] if used_submaps else None
         if first is not None:
             graph.add(gtsam.PriorFactorPose2(_S(first), _p2(self.submap_global[first]),
@@ -589,16 +599,16 @@ class PoseGraph:
         rate = self.heading_drift_rad_s
         for n in nodes:
             if loose is not None and n.index in loosen:
-                factors = self._intra(n, self._intra_parts(n, loose))
+                factors = self._intra(self._intra_parts(n, loose))
             else:
                 # (submaps, parts, drift rate, factors): the parts never change once the node is
                 # made; the factors are rebuilt only when the drift rate taken out changed.
                 cached = self._intra_factors.get(n.index)
                 if cached is None or cached[0] != tuple(n.submaps):
                     parts = self._intra_parts(n, s_i)
-                    cached = self._intra_factors[n.index] = (tuple(n.submaps), parts, rate, self._intra(n, parts))
+                    cached = self._intra_factors[n.index] = (tuple(n.submaps), parts, rate, self._intra(parts))
                 elif cached[2] != rate:
-                    cached = self._intra_factors[n.index] = (cached[0], cached[1], rate, self._intra(n, cached[1]))
+                    cached = self._intra_factors[n.index] = (cached[0], cached[1], rate, self._intra(cached[1]))
                 factors = cached[3]
             for f in factors:
                 graph.add(f)
@@ -607,11 +617,14 @@ class PoseGraph:
                       math.radians(pg.odometry_rotation_sigma_deg)])
         )
         for a, b in zip(nodes[:-1], nodes[1:]):
-            cached = self._odometry_factors.get((a.index, b.index))  # (relative pose, ns, rate, factor)
+            cached = self._odometry_factors.get((a.index, b.index))  # (relative (x, y, yaw), ns, rate, factor)
             if cached is None or cached[2] != rate:
-                rel, dt_ns = (cached[0], cached[1]) if cached else (compose(inverse(a.pose_local), b.pose_local),
-                                                                    b.stamp_ns - a.stamp_ns)
-                f = gtsam.BetweenFactorPose2(_X(a.index), _X(b.index), _p2(_less_yaw(rel, rate, dt_ns)), odo)
+                if cached:
+                    rel, dt_ns = cached[0], cached[1]
+                else:
+                    r = compose(inverse(a.pose_local), b.pose_local)
+                    rel, dt_ns = (float(r[0]), float(r[1]), float(r[2])), b.stamp_ns - a.stamp_ns
+                f = gtsam.BetweenFactorPose2(_X(a.index), _X(b.index), _less_yaw(rel, rate, dt_ns), odo)
                 cached = self._odometry_factors[(a.index, b.index)] = (rel, dt_ns, rate, f)
             graph.add(cached[3])
         for c in self.closures:
@@ -627,11 +640,14 @@ class PoseGraph:
         params.setMaxIterations(pg.max_iterations)
         result = gtsam.LevenbergMarquardtOptimizer(graph, values, params).optimize()
         self._values = result
-        # All poses at once, in the result's key order.
+        # All poses at once, in the result's key order; a key's character and index from its bits
+        # (gtsam.Symbol's layout: the character in the top 8 of 64), not a Symbol per key.
         poses = gtsam.utilities.extractPose2(result)
-        for key, pose in zip(result.keys(), poses):
-            sym = gtsam.Symbol(key)
-            (self.node_global if chr(sym.chr()) == "x" else self.submap_global)[sym.index()] = pose.copy()
+        keys = np.asarray(result.keys(), np.uint64)
+        chars = (keys >> np.uint64(56)).tolist()
+        indices = (keys & np.uint64((1 << 56) - 1)).tolist()
+        for c, i, pose in zip(chars, indices, poses):
+            (self.node_global if c == _NODE_CHAR else self.submap_global)[i] = pose.copy()
         self.n_optimizations += 1
         self._measure_heading_drift()
 
