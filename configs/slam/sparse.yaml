@@ -41,6 +41,7 @@ imu:
   gap_rate_sigma_rad_s: 0.5
   max_speed_mps: 4.0
   drag_divergence_mps: 0.5
+  fade_after_inconsistent: null
   drag_divergence_window_s: 2.0
   drag_divergence_chi2: 13.8
   vertical_velocity_sigma_mps: 0.5

@@ -202,6 +202,33 @@ def test_a_runaway_navigator_is_restarted_and_flagged(flight, monkeypatch):
     assert result.low_quality_share >= len(flagged) / len(nodes)
 
 
+def test_the_navigator_fades_only_at_the_second_inconsistent_match_in_a_row(flight, monkeypatch):
+    # Every third match is made to read as inconsistent (chi^2 100): with imu.fade_after_inconsistent
+    # on, the fade is asked for at the match after each of them, and only there; off (the default), never.
+    import tofslam.slam.ins as ins
+
+    real = ins.InertialNavigator.update_pose
+
+    def run(config):
+        calls = []
+
+        def every_third(self, stamp_ns, z, R, use_drag=True, direction=None, fade_beyond_chi2=None, max_fade=1.0):
+            real(self, stamp_ns, z, R, use_drag, direction)
+            calls.append((fade_beyond_chi2, max_fade))
+            return 100.0 if len(calls) % 3 == 1 else 0.0
+
+        monkeypatch.setattr(ins.InertialNavigator, "update_pose", every_third)
+        nodes = run_slam(flight, config=config).output.nodes
+        return calls, sum("inconsistent" in n.flags for n in nodes)
+
+    calls, n_flagged = run({"loop_closure": {"enabled": False}, "imu": {"fade_after_inconsistent": 10.0}})
+    assert len(calls) > 30 and n_flagged == (len(calls) + 2) // 3
+    for i, (gate, cap) in enumerate(calls):
+        assert (gate, cap) == ((13.8, 10.0) if i % 3 == 1 else (None, 10.0)), i
+    calls, _ = run({"loop_closure": {"enabled": False}})
+    assert all(gate is None for gate, _ in calls)
+
+
 def test_a_navigator_the_rotor_drag_contradicts_for_seconds_is_restarted_and_flagged(flight):
     # The synthetic IMU has no rotor drag in its specific force: given a drag coefficient, the
     # drag says the drone hovers while it flies its loop at about 1 m/s. The navigator, held by

@@ -395,3 +395,41 @@ def test_the_drag_velocity_gap_is_the_airspeed_the_drag_implies_minus_the_naviga
     assert np.hypot(*gap) < 0.05 and math.sqrt(cov[0, 0]) < 0.2 * sd0
     off = InertialNavigator(_ns(t), gyro, acc, replace(noise, rotor_drag_per_s=None), max_gap_s=0.1)
     assert off.drag_velocity_gap(T0 + 250_000_000) is None
+
+
+def _settled_navigator():
+    """A navigator at rest whose position updates have settled its covariance (10 s at 5 Hz)."""
+    t, gyro, acc = _stream(12.0)
+    nav = InertialNavigator(_ns(t), gyro, acc, NOISE, max_gap_s=0.1)
+    for k in range(1, 50):
+        nav.update_pose(T0 + k * 200_000_000, np.zeros(3), np.diag([0.01**2, 0.01**2, math.radians(0.5) ** 2]))
+    return nav
+
+
+def test_a_match_beyond_the_gate_fades_the_covariance_by_its_chi2_over_the_gate():
+    import copy
+
+    stamp = T0 + 10_200_000_000
+    R = np.diag([0.01**2, 0.01**2, math.radians(0.5) ** 2])
+    z = np.array([0.08, 0.0, 0.0])
+    plain = _settled_navigator()
+    faded, by_hand, capped = (copy.deepcopy(plain) for _ in range(3))
+    d2 = plain.update_pose(stamp, z, R)
+    assert 13.8 < d2 < 10 * 13.8  # beyond the gate, under the cap
+    assert faded.update_pose(stamp, z, R, fade_beyond_chi2=13.8, max_fade=10.0) == pytest.approx(d2)
+    # The same as a plain update on the covariance scaled by chi^2 / gate at that time.
+    by_hand.advance_to(stamp)
+    by_hand.P = by_hand.P * (d2 / 13.8)
+    by_hand.update_pose(stamp, z, R)
+    assert np.allclose(faded.x, by_hand.x, rtol=0, atol=1e-12) and np.allclose(faded.P, by_hand.P, rtol=1e-9, atol=0)
+    # It pulls the position and the velocity further toward the match than the plain update.
+    assert faded.position[0] > plain.position[0] + 0.005 and faded.velocity[0] > plain.velocity[0]
+    # The scale is capped, and nothing fades within the gate.
+    capped.update_pose(stamp, z, R, fade_beyond_chi2=13.8, max_fade=1.5)
+    assert plain.position[0] < capped.position[0] < faded.position[0]
+    within = copy.deepcopy(plain)
+    again = copy.deepcopy(plain)
+    z2 = z + np.array([0.001, 0.0, 0.0])
+    within.update_pose(stamp + 200_000_000, z2, R, fade_beyond_chi2=1e6, max_fade=10.0)
+    again.update_pose(stamp + 200_000_000, z2, R)
+    assert np.array_equal(within.x, again.x) and np.array_equal(within.P, again.P)

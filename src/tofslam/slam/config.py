@@ -174,6 +174,17 @@ class ImuConfig(StrictModel):
                     "runs): runs ending more than 10 m off 7 -> 5, the worst 163 -> 38 m; thesis-2d seeds 0-2 and "
                     "thesis-2d-physical seeds 0-4 unchanged but for one lost 1x1 run (19 -> 23 m). null = off",
     )
+    fade_after_inconsistent: float | None = Field(
+        None, ge=1.0,
+        description="ins: a match beyond matcher.max_innovation_chi2 right after another one first scales the "
+                    "navigator's covariance by its chi^2 over that gate, at most this many times (a fading-memory "
+                    "filter: two disagreements in a row say the prediction was the overconfident one). null = off. "
+                    "Measured at 10 on the multizone rows (cumulated RMS summed, runs capped at 3 m): thesis-2d "
+                    "seeds 0-2 and 3-4 and thesis-b 3-5 unchanged (no two in a row); office-c seeds 0-4 2190 -> "
+                    "2033 cm, lost 14 -> 13 of 25, but its worst run 13.3 -> 36.4 m off; warehouse-d 3321 -> 3385 "
+                    "cm (all lost either way, the worst 30 -> 85 m); thesis-2d-physical 687.9 -> 706.7 cm and "
+                    "held out 683.0 -> 710.8 cm: not on by default",
+    )
     drag_divergence_window_s: float = Field(2.0, gt=0.0, description="ins: the window of that average")
     drag_divergence_chi2: float = Field(
         13.8, gt=0.0, description="ins: the mean gap's chi^2 (2 dof) against its covariance must exceed this too"

@@ -517,15 +517,22 @@ class InertialNavigator:
         return r, H
 
     def update_pose(self, stamp_ns: int, z: np.ndarray, R: np.ndarray, use_drag: bool = True,
-                    drag_direction: np.ndarray | None = None) -> float:
+                    drag_direction: np.ndarray | None = None, fade_beyond_chi2: float | None = None,
+                    max_fade: float = 1.0) -> float:
         """Kalman update with a measured (x, y, yaw) ``z`` of covariance ``R`` (3, 3) at ``stamp_ns``.
 
         A zero-vertical-velocity pseudo-measurement rides along (the height channel is otherwise
         blind), and with rotor drag on (and a coefficient known) the drag measurement of the
         horizontal body velocity (:meth:`_drag_rows`).
 
+        With ``fade_beyond_chi2``, a measurement farther than that from the prediction first scales
+        the covariance by its chi^2 over it, at most ``max_fade`` times (fading memory: the
+        prediction it contradicts was overconfident), so it pulls the state, and the velocity and
+        biases behind it, further.
+
         Returns:
-            The pose measurement's squared Mahalanobis distance from the prediction (chi^2, 3 dof).
+            The pose measurement's squared Mahalanobis distance from the prediction (chi^2, 3 dof),
+            before any fading.
         """
         self._rewind_to(stamp_ns)
         mu = self.drag_per_s if use_drag else None
@@ -555,6 +562,9 @@ class InertialNavigator:
         S = H @ self.P @ H.T + Rf
         self.last_prediction = (np.array([self.x[4], self.x[5], self.map_yaw]), H[:3] @ self.P @ H[:3].T)
         d2 = float(r[:3] @ np.linalg.solve(S[:3, :3], r[:3]))
+        if fade_beyond_chi2 is not None and d2 > fade_beyond_chi2:
+            self.P = self.P * min(d2 / fade_beyond_chi2, max_fade)
+            S = H @ self.P @ H.T + Rf
         K = np.linalg.solve(S, H @ self.P).T
         self._correct(K, H, r, Rf)
         return d2

@@ -372,6 +372,7 @@ class LocalTrajectoryBuilder:
         self._last_inserted: tuple[int, np.ndarray] | None = None
         self._uncertain = True
         self._drag_gaps: deque[tuple[int, np.ndarray, np.ndarray]] = deque()
+        self._last_match_inconsistent = False  # the last fused match was beyond the navigator's chi^2 gate
 
     # -- prediction ---------------------------------------------------------------------------
     def _imu_dv(self, stamp_ns: int) -> tuple[float, np.ndarray, float]:
@@ -489,7 +490,12 @@ class LocalTrajectoryBuilder:
         when = cfg.imu.rotor_drag_when
         use_drag = when == "always" or degenerate or bool(flags)
         direction = ddir if when == "open_direction" and degenerate and not flags else None
-        if self.ins.update_pose(t_ref, pose, R, use_drag, direction) > cfg.matcher.max_innovation_chi2:
+        gate = cfg.matcher.max_innovation_chi2
+        fade = cfg.imu.fade_after_inconsistent
+        after = self._last_match_inconsistent and fade is not None
+        self._last_match_inconsistent = self.ins.update_pose(t_ref, pose, R, use_drag, direction, gate if after else None,
+                                                             fade or 1.0) > gate
+        if self._last_match_inconsistent:
             flags.append("inconsistent")
         prediction, prediction_cov = self.ins.last_prediction
         return self._navigator_pose(), MatchRecord(pose.copy(), R, res.n_points, prediction, prediction_cov)
