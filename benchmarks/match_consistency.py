@@ -8,8 +8,11 @@ runs/* are taken). Per run, for the fused scan matches and for the inertial navi
 predictions (matches.csv): the mean and median position NEES (a consistent estimate gives 2 and
 1.39; more is overconfident), the RMS error against the stated sigma, and the mean yaw NEES
 (consistent: 1), by group: all matched nodes, clean ones (neither degenerate nor flagged),
-degenerate, flagged, and clean ones by point count. The truth is brought into the local frame
-over +-WINDOW s around each node (tofslam.evaluate.consistency).
+degenerate, flagged, and clean ones by point count; and for the matches beyond the navigator's
+chi^2 gate (flagged 'inconsistent'), how often the match and not the prediction it contradicted
+was nearer the truth, and where the truth lay along the innovation (0 at the prediction, 1 at the
+match), per run and over all. The truth is brought into the local frame over +-WINDOW s around
+each node (tofslam.evaluate.consistency).
 """
 
 from __future__ import annotations
@@ -18,8 +21,10 @@ import argparse
 import sys
 from pathlib import Path
 
+import numpy as np
+
 from tofslam.evaluate.app import analyse_run_dirs
-from tofslam.evaluate.consistency import Consistency, match_consistency
+from tofslam.evaluate.consistency import Consistency, GatedMatches, match_consistency
 
 
 def _line(what: str, g: Consistency) -> str:
@@ -45,7 +50,18 @@ def main(argv: list[str] | None = None) -> int:
             print(_line("match", g))
         for g in rep.predictions:
             print(_line("prediction", g))
+        if rep.gated is not None and rep.gated.n:
+            print("  " + _gated_line(rep.gated))
+    gated = [rep.gated for _, rep in done if rep.gated is not None and rep.gated.n]
+    if gated:
+        print("all runs: " + _gated_line(GatedMatches(sum(g.n for g in gated), sum(g.match_nearer for g in gated),
+                                                      np.concatenate([g.shares for g in gated]))))
     return 0
+
+
+def _gated_line(g: GatedMatches) -> str:
+    return (f"{g.n} matches beyond the gate: the match nearer the truth in {100.0 * g.match_nearer / g.n:.0f} %, "
+            f"the truth at a median {float(np.median(g.shares)):.2f} of the way from the prediction to the match")
 
 
 if __name__ == "__main__":

@@ -111,3 +111,37 @@ def test_a_run_without_matches_or_truth_is_a_clear_error(tmp_path):
     (run / "ground_truth_matched.tum").unlink()
     with pytest.raises(EvaluationError, match="ground_truth_matched.tum: missing"):
         match_consistency(run)
+
+
+def test_gated_matches_say_whether_the_match_or_the_prediction_was_right(tmp_path):
+    # Nodes 0, 10, 20, ... are flagged inconsistent. Without noise (scales 0) the matches sit on the
+    # truth and the predictions too; moving the predictions 10 cm off on those nodes makes the match
+    # the right one (share 1); moving the matches instead makes the prediction right (share 0), and
+    # a match half-way to a prediction 10 cm off leaves the truth beyond it (share 2).
+    t, xy, yaw = _truth(300, 0.2)
+    flags = ["inconsistent|unmapped" if k % 10 == 0 else "" for k in range(300)]
+    _write(tmp_path, t, xy, yaw, xy, yaw, match_scale=0.0, pred_scale=0.0, flags=flags)
+    lines = (tmp_path / "matches.csv").read_text().splitlines()
+
+    def shifted(col, dx):
+        out = [lines[0]]
+        i = lines[0].split(",").index(col)
+        for k, line in enumerate(lines[1:]):
+            v = line.split(",")
+            if k % 10 == 0:
+                v[i] = f"{float(v[i]) + dx:.9f}"
+            out.append(",".join(v))
+        return out
+
+    for col, dx, share, nearer in (("pred_x", 0.1, 1.0, 30), ("match_x", 0.1, 0.0, 0)):
+        (tmp_path / "matches.csv").write_text("\n".join(shifted(col, dx)) + "\n")
+        g = match_consistency(tmp_path).gated
+        assert g.n == 30 and g.match_nearer == nearer
+        assert np.allclose(g.shares, share, atol=0.02)
+    half = shifted("pred_x", 0.1)
+    i = lines[0].split(",").index("match_x")
+    half = [half[0]] + [",".join(v[:i] + [f"{float(v[i]) + 0.05:.9f}"] + v[i + 1:]) if k % 10 == 0 else ",".join(v)
+                        for k, v in enumerate(line.split(",") for line in half[1:])]
+    (tmp_path / "matches.csv").write_text("\n".join(half) + "\n")
+    g = match_consistency(tmp_path).gated
+    assert g.match_nearer == 30 and np.allclose(g.shares, 2.0, atol=0.05)

@@ -56,11 +56,31 @@ class Consistency:
 
 
 @dataclass(frozen=True)
+class GatedMatches:
+    """The matches flagged 'inconsistent' (beyond the navigator's chi^2 gate) against the predictions
+    they contradicted: which of the two was right?
+
+    Attributes:
+        n: such matches with a prediction (and an innovation); match_nearer: those nearer the truth
+            than their prediction.
+        shares: (n,) the truth's offset from the prediction along the innovation (match minus
+            prediction) over the innovation's length: 1 the match was right, 0 the prediction,
+            above 1 the truth lay beyond the match (the match under-corrected).
+    """
+
+    n: int
+    match_nearer: int
+    shares: np.ndarray
+
+
+@dataclass(frozen=True)
 class ConsistencyReport:
-    """``matches`` for the fused scan matches, ``predictions`` for the navigator (empty without one)."""
+    """``matches`` for the fused scan matches, ``predictions`` for the navigator (empty without one),
+    ``gated`` for the matches beyond its chi^2 gate (None without predictions)."""
 
     matches: list[Consistency]
     predictions: list[Consistency]
+    gated: GatedMatches | None = None
 
 
 def run_files(run_dir: Path, *names: str) -> tuple[Path, ...]:
@@ -87,6 +107,7 @@ def _read_matches(path: Path) -> dict[str, np.ndarray]:
     cols: dict[str, np.ndarray] = {
         "stamp_ns": np.array([parse_stamp_ns(r["t"], path, i) for i, r in enumerate(rows, start=2)], np.int64),
         "flagged": np.array([bool(r["flags"]) for r in rows], bool),
+        "inconsistent": np.array(["inconsistent" in r["flags"].split("|") for r in rows], bool),
     }
     for key in rows[0] if rows else need:
         if key in ("t", "flags"):
@@ -169,10 +190,24 @@ def match_consistency(run_dir: Path, window_s: float = 3.0) -> ConsistencyReport
         R = np.array([[np.cos(th), -np.sin(th)], [np.sin(th), np.cos(th)]])
         truth_xy[k] = R @ gxy[k] + shift[w].mean(axis=0)
         truth_yaw[k] = gyaw[k] + th
-    matches = _groups(c, *_errors(np.column_stack([c["match_x"], c["match_y"]]), c["match_yaw"], c["match_var_x"],
-                                  c["match_cov_xy"], c["match_var_y"], c["match_var_yaw"], truth_xy, truth_yaw))
+    match_xy = np.column_stack([c["match_x"], c["match_y"]])
+    matches = _groups(c, *_errors(match_xy, c["match_yaw"], c["match_var_x"], c["match_cov_xy"], c["match_var_y"],
+                                  c["match_var_yaw"], truth_xy, truth_yaw))
     predictions: list[Consistency] = []
+    gated = None
     if "pred_x" in c and np.isfinite(c["pred_x"]).any():
-        predictions = _groups(c, *_errors(np.column_stack([c["pred_x"], c["pred_y"]]), c["pred_yaw"], c["pred_var_x"],
-                                          c["pred_cov_xy"], c["pred_var_y"], c["pred_var_yaw"], truth_xy, truth_yaw))
-    return ConsistencyReport(matches, predictions)
+        pred_xy = np.column_stack([c["pred_x"], c["pred_y"]])
+        predictions = _groups(c, *_errors(pred_xy, c["pred_yaw"], c["pred_var_x"], c["pred_cov_xy"], c["pred_var_y"],
+                                          c["pred_var_yaw"], truth_xy, truth_yaw))
+        gated = _gated(c["inconsistent"], match_xy, pred_xy, truth_xy)
+    return ConsistencyReport(matches, predictions, gated)
+
+
+def _gated(inconsistent: np.ndarray, match_xy: np.ndarray, pred_xy: np.ndarray, truth_xy: np.ndarray) -> GatedMatches:
+    """:class:`GatedMatches` of the nodes ``inconsistent`` (positions in the local frame)."""
+    d = match_xy - pred_xy
+    length = np.hypot(d[:, 0], d[:, 1])
+    m = inconsistent & np.isfinite(length) & (length > 0)
+    shares = np.einsum("ij,ij->i", truth_xy[m] - pred_xy[m], d[m]) / length[m] ** 2
+    nearer = np.hypot(*(match_xy[m] - truth_xy[m]).T) < np.hypot(*(pred_xy[m] - truth_xy[m]).T)
+    return GatedMatches(int(m.sum()), int(nearer.sum()), shares)
