@@ -8,7 +8,7 @@ needs the evaluation's trajectory_compensated.tum and ground_truth_matched.tum (
 recording holds ground truth) beside quality.csv (tofslam.evaluate.flags). Per run, and summed over all: the share of
 nodes more than --off-m from the truth (after the thesis's start-offset compensation) that carry
 a flag (recall), and the share of nodes within --on-m that carry one (false alarms); both also
-without the 'unverified' flag, to show what it adds.
+without the stretch flags ('unverified', 'thin'), to show what they add.
 """
 
 from __future__ import annotations
@@ -43,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
         print(f"error: {exc}", file=sys.stderr)
         return 2
     total = FlagAgreement(0, 0, 0, 0, 0, 0, 0)
-    print(f"{'run':34s} {'off':>7s}  flagged among off (without unverified)   flagged among on track")
+    print(f"{'run':34s} {'off':>7s}  flagged among off (without unverified, thin)   flagged among on track")
     for run in runs:
         got = flag_agreement(run, args.off_m, args.on_m)
         if got is None:
@@ -55,7 +55,7 @@ def main(argv: list[str] | None = None) -> int:
         print("error: no evaluated run found", file=sys.stderr)
         return 2
     print(f"all: {total.n_nodes} nodes, {total.n_off} off by > {args.off_m} m: {_share(total.off_flagged, total.n_off)} "
-          f"flagged ({_share(total.off_flagged_other, total.n_off)} without unverified); {total.n_on} within "
+          f"flagged ({_share(total.off_flagged_other, total.n_off)} without unverified, thin); {total.n_on} within "
           f"{args.on_m} m: {_share(total.on_flagged, total.n_on)} flagged ({_share(total.on_flagged_other, total.n_on)})")
     return 0
 

@@ -121,6 +121,8 @@ loop_closure:
   final_search_flagged: true
   unverified_after_s: 2.0
   unverified_gap_nodes: 2
+  thin_below_hits: null
+  thin_after_s: 4.0
   verified_max_residual_m: 0.15
   conflict_share: 0.5
   conflict_min_age_s: 10.0

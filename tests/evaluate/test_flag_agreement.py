@@ -42,3 +42,12 @@ def test_counts_add_up_and_a_run_without_evaluation_gives_none(run, tmp_path_fac
     a = flag_agreement(run)
     assert (a + a).n_off == 4 and (a + a).off_flagged_share == pytest.approx(0.5)
     assert flag_agreement(tmp_path_factory.mktemp("empty")) is None
+
+
+def test_thin_is_a_stretch_flag_like_unverified(run):
+    before = flag_agreement(run)
+    q = run / "quality.csv"
+    q.write_text(q.read_text().replace("unverified", "thin"))
+    assert flag_agreement(run) == before   # flagged, not by the node's own scan
+    q.write_text(q.read_text().replace(",thin", ",thin|low_score"))
+    assert flag_agreement(run).off_flagged_other == before.off_flagged_other + 1

@@ -17,7 +17,8 @@ import numpy as np
 
 from tofslam.io.tum import parse_stamp_ns, read_tum
 
-UNVERIFIED = "unverified"
+# The flags carried on from a stretch (after it, until re-anchored), not set by the node's own scan.
+STRETCH_FLAGS = ("unverified", "thin")
 
 
 @dataclass(frozen=True)
@@ -27,7 +28,7 @@ class FlagAgreement:
     Attributes:
         n_nodes: nodes with a ground-truth match.
         n_off, off_flagged, off_flagged_other: nodes more than ``off_m`` off; of them flagged;
-            flagged by more than 'unverified'.
+            flagged by more than the stretch flags ('unverified', 'thin').
         n_on, on_flagged, on_flagged_other: the same for the nodes within ``on_m``.
     """
 
@@ -77,7 +78,7 @@ def flag_agreement(run_dir: Path, off_m: float = 0.5, on_m: float = 0.3) -> Flag
         flags = [x for x in r["flags"].split("|") if x]
         err.append(e)
         flagged.append(bool(flags))
-        other.append(any(x != UNVERIFIED for x in flags))
+        other.append(any(x not in STRETCH_FLAGS for x in flags))
     e, fl, ot = np.array(err), np.array(flagged, bool), np.array(other, bool)
     off, on = e > off_m, e < on_m
     return FlagAgreement(len(e), int(off.sum()), int((fl & off).sum()), int((ot & off).sum()),

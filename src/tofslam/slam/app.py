@@ -575,8 +575,10 @@ def run_slam(
     unverified = float(np.mean([n.flags == ["unverified"] for n in nodes]))
     conflicts = int(sum("map_conflict" in n.flags for n in nodes))
     open_drift = int(sum("open_drift" in n.flags for n in nodes))
+    thin = float(np.mean([n.flags == ["thin"] for n in nodes]))
     report.lines.append(f"nodes low quality: {low * 100:.1f} % ({unverified * 100:.1f} % only 'unverified': after a "
-                        f"low-quality stretch or a map conflict, not yet tied back to the earlier map), degenerate "
+                        f"low-quality stretch or a map conflict, not yet tied back to the earlier map; {thin * 100:.1f} % "
+                        f"only 'thin': after a stretch of matches on few hits), degenerate "
                         f"(corridor-like): {deg * 100:.1f} %; {conflicts} nodes in conflict with an older submap; "
                         f"{open_drift} nodes far along open directions since the last anchor ('open_drift')")
     _report_heading(out, report)

@@ -437,6 +437,21 @@ class LoopClosureConfig(StrictModel):
                     "closure ties a node after the stretch to the map from before it (0 = off)",
     )
     unverified_gap_nodes: int = Field(2, ge=0, description="good nodes a low-quality stretch may hold and stay one stretch")
+    thin_below_hits: int | None = Field(
+        None, ge=0,
+        description="flag 'thin' the nodes after a stretch (timed as for 'unverified') of matches on fewer hits than "
+                    "this, until a loop closure re-anchors them: dead reckoning in all but name (a room wider than "
+                    "the reach). Only reports: the poses do not change. null = min_hits (a scan too thin to close a "
+                    "loop with), 0 = off",
+    )
+    thin_after_s: float = Field(
+        4.0, ge=0.0,
+        description="the shortest stretch of thin matches that flags 'thin', timed from the last good node before it "
+                    "(0 = off). Measured with the flag only (benchmarks/flags_vs_truth.py; share of the nodes more "
+                    "than 0.5 m off flagged / of those within 0.3 m): thesis-2d-physical seeds 0-2, 16 ToF rows, "
+                    "14.3 / 5.5 % without; 2 s 22.5 / 6.0 %, 4 s 22.5 / 5.7 %; office-c seeds 0-4 46.9 / 16.5 % "
+                    "without, 2 s 50.9 / 26.6 %, 4 s unchanged",
+    )
     verified_max_residual_m: float = Field(
         0.15, gt=0.0,
         description="a loop closure verifies a stretch only if the optimized graph agrees with it this closely (one the "

@@ -86,7 +86,10 @@ def _min_sq_distance(points: np.ndarray, x: float, y: float) -> float:
 
 
 # Flags set on the optimized graph at the end of a run (judge_end_of_run), not by local SLAM.
-END_OF_RUN_FLAGS = ("map_conflict", "unverified", "open_drift")
+END_OF_RUN_FLAGS = ("map_conflict", "unverified", "open_drift", "thin")
+# Of them, those that loosen a node in the last optimization (untied_nodes) and have it searched
+# against every submap near it (search_flagged); 'thin' only reports.
+UNTYING_FLAGS = ("map_conflict", "unverified", "open_drift")
 
 
 _FREE = 1e3
@@ -221,10 +224,10 @@ class PoseGraph:
 
     def search_flagged(self) -> int:
         """Search every flagged node against every finished submap it is near, unsampled, skipping
-        the pairs searched before. Returns the number of closures added."""
+        the pairs searched before ('thin' alone does not count). Returns the number of closures added."""
         before = len(self.closures)
         for node in self._nodes:
-            if node.flags:
+            if node.flags and node.flags != ["thin"]:
                 for k in self.pyramids:
                     self._try_closure(node, k, sample=False)
         return len(self.closures) - before
@@ -346,13 +349,44 @@ class PoseGraph:
         'map_conflict' (:meth:`mark_map_conflicts`, run before) starts one however short.
         Runs on the final graph, so it knows every closure. Returns the number of nodes flagged.
         """
+        nodes = self._nodes
+        if self.cfg.loop_closure.unverified_after_s <= 0 or not nodes:
+            return 0
+        conflict = np.array(["map_conflict" in n.flags for n in nodes])
+        return self._mark_stretches(self._uncertain() | conflict, conflict, self.cfg.loop_closure.unverified_after_s,
+                                    "unverified")
+
+    def mark_thin(self) -> int:
+        """Flag 'thin' the nodes after a stretch of matches on fewer than ``loop_closure.thin_below_hits``
+        hits (by default the closures' ``min_hits``: scans too thin to close a loop with) or of
+        low-quality nodes (as :meth:`mark_unverified` takes them), at least ``loop_closure.thin_after_s``
+        long, until a closure re-anchors them; nodes flagged already are left as they are.
+
+        A match on a handful of readings (a room wider than the reach) is not flagged by itself,
+        and its pose is not distrusted (the next scan is not searched wide), but a few seconds of
+        them is dead reckoning in all but name: thesis-b's open room, with the physical model, at
+        seed 0 left 0.6-0.7 m of offset over 104-126 s on nodes none of the other flags caught,
+        matched on 7-44 hits. 'thin' only reports: it does not loosen the node in the last
+        optimization or have it searched against every submap (:data:`UNTYING_FLAGS`). Returns
+        the number of nodes flagged.
+        """
         lc = self.cfg.loop_closure
         nodes = self._nodes
-        if lc.unverified_after_s <= 0 or not nodes:
+        below = lc.min_hits if lc.thin_below_hits is None else lc.thin_below_hits
+        if below <= 0 or lc.thin_after_s <= 0 or not nodes:
             return 0
-        weak = np.array([any(f in UNCERTAIN_FLAGS for f in n.flags) for n in nodes])
-        conflict = np.array(["map_conflict" in n.flags for n in nodes])
-        weak |= conflict
+        thin = np.array([n.match is not None and len(n.scan.hits_xy) < below for n in nodes])
+        return self._mark_stretches(self._uncertain() | thin, np.zeros(len(nodes), bool), lc.thin_after_s, "thin")
+
+    def _uncertain(self) -> np.ndarray:
+        """(N,) whether each node carries a flag that makes the local builder distrust its prediction."""
+        return np.array([any(f in UNCERTAIN_FLAGS for f in n.flags) for n in self._nodes])
+
+    def _mark_stretches(self, weak: np.ndarray, conflict: np.ndarray, after_s: float, flag: str) -> int:
+        """Flag ``flag`` the unflagged nodes from each stretch of ``weak`` nodes at least ``after_s``
+        long (or holding a ``conflict``) until a closure re-anchors them (see :meth:`mark_unverified`)."""
+        lc = self.cfg.loop_closure
+        nodes = self._nodes
         stamps = np.array([n.stamp_ns for n in nodes], np.int64)
         first_node = {k: min(sm.node_ids) for k, sm in enumerate(self._submaps) if sm.node_ids}
         # (closing node, first node of the submap it closed against) of every accepted closure.
@@ -372,7 +406,7 @@ class PoseGraph:
             i = b + 1
             # From the last trusted node before the stretch: a data gap is dead reckoning too. A
             # map conflict needs no time: the pose is already off.
-            if (stamps[b] - stamps[max(a - 1, 0)]) * 1e-9 < lc.unverified_after_s and not conflict[a:b + 1].any():
+            if (stamps[b] - stamps[max(a - 1, 0)]) * 1e-9 < after_s and not conflict[a:b + 1].any():
                 continue
             after = [node for node, first in bridges if node > b and first < a]
             after += [first for node, first in bridges if node < a and first > b]
@@ -380,7 +414,7 @@ class PoseGraph:
             # Good nodes inside the stretch are unverified too.
             for k in range(a, until):
                 if not nodes[k].flags:
-                    nodes[k].flags.append("unverified")
+                    nodes[k].flags.append(flag)
                     n_flagged += 1
         return n_flagged
 
@@ -477,13 +511,15 @@ class PoseGraph:
     def judge_end_of_run(self, keep: frozenset[int] = frozenset()) -> None:
         """Set the end-of-run flags afresh on the current poses: drop those of an earlier judgement
         (except on the nodes ``keep``), then :meth:`mark_map_conflicts`, :meth:`mark_unverified`
-        (which reads the conflicts) and :meth:`mark_open_drift`."""
+        (which reads the conflicts), :meth:`mark_open_drift` and :meth:`mark_thin` (on the nodes
+        still unflagged)."""
         kept = {nd.index: [f for f in nd.flags if f in END_OF_RUN_FLAGS] for nd in self._nodes if nd.index in keep}
         for nd in self._nodes:
             nd.flags[:] = [f for f in nd.flags if f not in END_OF_RUN_FLAGS]
         self.mark_map_conflicts()
         self.mark_unverified()
         self.mark_open_drift()
+        self.mark_thin()
         for nd in self._nodes:
             nd.flags.extend(f for f in kept.get(nd.index, ()) if f not in nd.flags)
 
@@ -510,8 +546,8 @@ class PoseGraph:
 
     # -- optimization -------------------------------------------------------------------------
     def untied_nodes(self) -> frozenset[int]:
-        """Indices of the nodes carrying an end-of-run flag (:data:`END_OF_RUN_FLAGS`)."""
-        return frozenset(nd.index for nd in self._nodes if any(f in END_OF_RUN_FLAGS for f in nd.flags))
+        """Indices of the nodes carrying an end-of-run flag that unties them (:data:`UNTYING_FLAGS`)."""
+        return frozenset(nd.index for nd in self._nodes if any(f in UNTYING_FLAGS for f in nd.flags))
 
     def _intra_parts(self, n: Node, translation_sigma_m: float) -> tuple[object, list[tuple[int, int, tuple, int]]]:
         """The noise of the node's factors to its submaps and, per submap, (the submap's key, the
