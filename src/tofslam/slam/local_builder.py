@@ -185,8 +185,9 @@ class Node:
         degeneracy_ratio: min/max translation information eigenvalue (NaN when not matched).
         degenerate_dir: (2,) least-constrained direction, local frame.
         flags: reasons for low quality ('low_score', 'few_hits', 'imu_gap', 'data_gap', ...;
-            'map_conflict', 'open_drift' and 'unverified' are added at the end of the run, see
-            PoseGraph.mark_map_conflicts, PoseGraph.mark_open_drift and PoseGraph.mark_unverified).
+            'map_conflict', 'open_drift', 'unverified' and 'thin' are added at the end of the run, see
+            PoseGraph.mark_map_conflicts, PoseGraph.mark_open_drift, PoseGraph.mark_unverified and
+            PoseGraph.mark_thin).
         submaps: indices of the submaps the node constrains (matched against / inserted into).
         matched_submap: the submap it was matched against (-1 for the first scans).
         navigator: the inertial navigator's posterior at the node (``ins.STATE_COLUMNS``), or

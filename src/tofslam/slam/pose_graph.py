@@ -26,7 +26,9 @@ as free (a drifted pose agrees with the local map built from it, not with an ear
 same place), :meth:`PoseGraph.mark_open_drift` the nodes that travelled far along directions
 their scans left open since the last closure against an old submap, and
 :meth:`PoseGraph.mark_unverified` the nodes that follow a conflict, or a long low-quality
-stretch, until a closure ties them back to the map from before it. All three are hand-written:
+stretch, until a closure ties them back to the map from before it, and :meth:`PoseGraph.mark_thin`
+those after a long stretch of matches on too few hits to close a loop with (a report only). All
+four are hand-written:
 gtsam's marginals would give an uncertainty, not a contradiction with the map, and the graph's
 intra-submap constraints count one local estimate once per node as if independent, so its
 marginals would understate a corridor's drift (not measured here).
