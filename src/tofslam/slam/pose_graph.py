@@ -413,7 +413,7 @@ class PoseGraph:
             after = [node for node, first in bridges if node > b and first < a]
             after += [first for node, first in bridges if node < a and first > b]
             until = min(after) if after else n
-            # Good nodes inside the stretch are unverified too.
+            # Good nodes inside the stretch are flagged too.
             for k in range(a, until):
                 if not nodes[k].flags:
                     nodes[k].flags.append(flag)
