@@ -348,3 +348,31 @@ def test_an_untied_nodes_closure_keeps_its_full_pull_along_the_weak_direction(pl
         graph.optimize(loosen=untied)
         moved[bool(untied)] = graph.node_global[10][0] - x0
     assert moved[True] > 3 * moved[False] > 0
+
+
+def test_online_optimizations_stop_early_and_the_final_one_converges(planar_scan_xy, monkeypatch):
+    import gtsam
+
+    import tofslam.slam.pose_graph as pg
+
+    tolerances = []
+    real = gtsam.LevenbergMarquardtParams
+
+    def recording_params():
+        p = real()
+        tolerances.append(p)
+        return p
+
+    monkeypatch.setattr(pg.gtsam, "LevenbergMarquardtParams", recording_params)
+    graph, truth, n = _drifted_loop(planar_scan_xy, 1.0)
+    graph.cfg.pose_graph.online_relative_error_tol = 0.5
+    graph.optimize(online=True)
+    online_end = _end_error_m(graph, truth, n)
+    graph.optimize()
+    assert [p.getRelativeErrorTol() for p in tolerances] == [0.5, real().getRelativeErrorTol()]
+    # Stopped at half the error's fall per iteration, the online estimate is coarser than the
+    # converged one, which the final optimization reaches from it as from the local poses.
+    fresh, _, _ = _drifted_loop(planar_scan_xy, 1.0)
+    fresh.optimize()
+    assert _end_error_m(graph, truth, n) == pytest.approx(_end_error_m(fresh, truth, n), abs=1e-3)
+    assert online_end >= _end_error_m(graph, truth, n) - 1e-6

@@ -524,6 +524,12 @@ class PoseGraphConfig(StrictModel):
                     "993 -> 976 cm, thesis-b seeds 3-5 152 -> 159 cm (lost 1 -> 2), office-c seeds 0-4 2982 -> 2987 cm",
     )
     max_iterations: int = Field(50, ge=1)
+    online_relative_error_tol: float = Field(
+        1e-3, gt=0.0,
+        description="the optimizations during the run stop once an iteration lowers the graph's error by less than "
+                    "this share (they place the nodes for the closure search and refit the heading drift; the "
+                    "output comes from the final ones, which run to gtsam's 1e-5)",
+    )
 
 
 class OutputConfig(StrictModel):

@@ -601,12 +601,13 @@ class PoseGraph:
         return [gtsam.BetweenFactorPose2(_S(c.submap), _X(c.node), _p2(c.relative_pose), gtsam.noiseModel.Robust.Create(huber, m))
                 for m in models]
 
-    def optimize(self, loosen: frozenset[int] = frozenset()) -> None:
+    def optimize(self, loosen: frozenset[int] = frozenset(), online: bool = False) -> None:
         """Build the factor graph from all constraints and optimize it (updates global poses).
 
         Args:
             loosen: nodes whose intra-submap constraints are at least ``pose_graph.untied_intra_sigma_m``
                 loose (none when that is null), and whose closures are isotropic (no weak direction).
+            online: an optimization during the run: it stops at ``pose_graph.online_relative_error_tol``.
         """
         cfg = self.cfg
         pg = cfg.pose_graph
@@ -676,6 +677,8 @@ class PoseGraph:
                 graph.add(f)
         params = gtsam.LevenbergMarquardtParams()
         params.setMaxIterations(pg.max_iterations)
+        if online:
+            params.setRelativeErrorTol(pg.online_relative_error_tol)
         result = gtsam.LevenbergMarquardtOptimizer(graph, values, params).optimize()
         self._values = result
         # All poses at once, in the result's key order; a key's character and index from its bits

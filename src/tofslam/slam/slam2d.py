@@ -131,7 +131,7 @@ class Slam2D:
         self._since_opt += 1
         every = self.cfg.loop_closure.optimize_every_n_nodes
         if every and self._since_opt >= every:
-            self.graph.optimize()
+            self.graph.optimize(online=True)
             self._since_opt = 0
         return node
 
