@@ -137,6 +137,6 @@ pose_graph:
   heading_drift_from_closures: true
   untied_intra_sigma_m: 0.5
   max_iterations: 50
-  online_relative_error_tol: 0.001
+  online_relative_error_tol: 1.0e-05
 output:
   map_resolution_m: null

@@ -686,8 +686,13 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         # 140 cm. The stiff yaw alone, without the drift: 103, 69, 310, 201 cm (1x1 lost at seed 4);
         # 0.15 / 0.02 deg with the drift: 107, 71, 298, 140 cm. Taking out the drift alone (the
         # multizone default) measured worse here: 107 -> 123 cm (thesis-2d), 317 -> 342 cm (physical).
+        # The online optimizations converge fully here: the drift rate refitted from the closures'
+        # yaw after each one feeds the next factors. Stopped at a 0.1 % fall of the error (the
+        # others' default): thesis-2d-physical seeds 0-2 286.3 -> 309.9 cm, every run worse
+        # (13 x 1x1 77.6 -> 88.0 cm at seed 2); thesis-2d 104.5 -> 105.9 cm, 13 x 2x2 over its
+        # target at seed 1 (12.2 against 11.06).
         "pose_graph": {"intra_rotation_sigma_deg": 0.3, "odometry_rotation_sigma_deg": 0.05,
-                       "heading_drift_from_closures": True},
+                       "heading_drift_from_closures": True, "online_relative_error_tol": 1e-5},
     },
 }
 
