@@ -439,7 +439,7 @@ class LoopClosureConfig(StrictModel):
     unverified_gap_nodes: int = Field(2, ge=0, description="good nodes a low-quality stretch may hold and stay one stretch")
     thin_below_hits: int | None = Field(
         None, ge=0,
-        description="flag 'thin' the nodes after a stretch (timed as for 'unverified') of matches on fewer hits than "
+        description="flag 'thin' the nodes after a stretch (at least thin_after_s long) of matches on fewer hits than "
                     "this, until a loop closure re-anchors them: dead reckoning in all but name (a room wider than "
                     "the reach). Only reports: the poses do not change. null = min_hits (a scan too thin to close a "
                     "loop with), 0 = off",
