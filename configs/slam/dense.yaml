@@ -89,6 +89,8 @@ matcher:
   yaw_sigma_deg: 0.5
   keep_matched_position: true
   free_space_weight: 0.0
+  edge_hit_weight: 1.0
+  edge_range_step_m: 0.3
   free_space_hit_margin_m: 0.2
   free_space_max_rays: 300
 correlative:

@@ -360,6 +360,16 @@ class MatcherConfig(StrictModel):
         description="cost of a sample seen empty (no-target cone, or before a hit) landing on an occupied cell, relative to a hit's "
         "(0 = off; 0.5-2.0 measured no gain on thesis-a/b 8-sensor rows)",
     )
+    edge_hit_weight: float = Field(
+        1.0, gt=0.0, le=1.0,
+        description="weight in the match of a zone hit at a range edge: a horizontal neighbour zone of the same sensor "
+                    "and read-out reported no target, or a range more than edge_range_step_m away. Such a zone straddles "
+                    "a wall's end or a step, and its range blends both (1 = every hit alike; 0.3 and 0.6 measured worse on "
+                    "thesis-a, whose corridors are held along their length by such edges: door frames, corners)",
+    )
+    edge_range_step_m: float = Field(
+        0.3, gt=0.0, description="range difference between horizontal neighbour zones that makes both edge hits"
+    )
     free_space_hit_margin_m: float = Field(0.2, ge=0.0, description="free samples of a hit ray stop this short of the hit")
     free_space_max_rays: int = Field(300, ge=0, description="rays per scan whose free samples enter the match (evenly sub-sampled)")
 

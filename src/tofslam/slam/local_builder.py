@@ -104,6 +104,8 @@ class Scan:
         hit_stamps_ns: (H,) int64 measurement time of each hit.
         bridge_xy: (B, 2) float32 surface samples joining this scan to the previous one's hits
             (set when the scan is inserted).
+        hit_weights, line_weights: (H,) and (L,) float32 weights of the hits and surface samples
+            in the match (empty: all 1; see ``matcher.edge_hit_weight``).
     """
 
     stamp_ns: int
@@ -119,6 +121,8 @@ class Scan:
     hit_keys: np.ndarray
     hit_stamps_ns: np.ndarray
     bridge_xy: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.float32))
+    hit_weights: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
+    line_weights: np.ndarray = field(default_factory=lambda: np.zeros(0, np.float32))
 
     @property
     def match_points(self) -> np.ndarray:
@@ -126,6 +130,13 @@ class Scan:
         if len(self.line_xy) == 0:
             return self.hits_xy.astype(np.float64)
         return np.concatenate([self.hits_xy, self.line_xy]).astype(np.float64)
+
+    @property
+    def match_weights(self) -> np.ndarray | None:
+        """(H + L,) float64 weights of :attr:`match_points`, or None when every point weighs 1."""
+        if len(self.hit_weights) == 0:
+            return None
+        return np.concatenate([self.hit_weights, self.line_weights]).astype(np.float64)
 
     def rays_in(self, pose: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(starts, ends, is_hit) of all rays in the frame where this scan sits at ``pose``."""
@@ -224,13 +235,17 @@ def _rotz_batch(xy: np.ndarray, ang: np.ndarray) -> np.ndarray:
     return np.column_stack([c * xy[:, 0] - s * xy[:, 1], s * xy[:, 0] + c * xy[:, 1]])
 
 
+def segment_counts(a_xy: np.ndarray, b_xy: np.ndarray, spacing_m: float) -> np.ndarray:
+    """(P,) number of points :func:`segment_samples` puts between each pair."""
+    return np.floor(np.linalg.norm(b_xy - a_xy, axis=1) / spacing_m).astype(np.int64)
+
+
 def segment_samples(a_xy: np.ndarray, b_xy: np.ndarray, spacing_m: float) -> np.ndarray:
     """(M, 2) points strictly between each pair a_i, b_i, at most ``spacing_m`` apart."""
     if len(a_xy) == 0:
         return np.zeros((0, 2))
     d = b_xy - a_xy
-    length = np.linalg.norm(d, axis=1)
-    m = np.floor(length / spacing_m).astype(np.int64)
+    m = segment_counts(a_xy, b_xy, spacing_m)
     total = int(m.sum())
     if total == 0:
         return np.zeros((0, 2))
@@ -281,6 +296,39 @@ def surface_links(xy: np.ndarray, keys: np.ndarray, stamps_ns: np.ndarray, cycle
     return a[near], b[near]
 
 
+def range_edges(rays: RangeRays, zones_per_side: int | None, step_m: float) -> np.ndarray:
+    """(N,) bool: zone hits whose horizontal neighbour zone (same sensor, same read-out) found no
+    target or a range more than ``step_m`` away.
+
+    Such a zone's cone straddles a wall's end or a step in depth, and its one range is a blend of
+    both surfaces (the VL53L1X reports one target per zone). Zones are numbered ``row * n + column``
+    with the columns horizontal (tofslam.sensors.vl53l1x); rays without a zone are never edges.
+    """
+    n = len(rays)
+    edge = np.zeros(n, bool)
+    if not zones_per_side or zones_per_side < 2 or n < 2:
+        return edge
+    zn = zones_per_side
+    idx = np.flatnonzero((rays.sensor >= 0) & (rays.zone >= 0))
+    if len(idx) < 2:
+        return edge
+    _, cyc = np.unique(rays.cycle_ns[idx], return_inverse=True)
+    comp = (cyc.astype(np.int64) * 65536 + rays.sensor[idx].astype(np.int64)) * 256 + rays.zone[idx]
+    srt = np.argsort(comp, kind="stable")
+    comp_s = comp[srt]
+    rng = np.linalg.norm(rays.ends_base[idx] - rays.origins_base[idx], axis=1)
+    hit = rays.is_hit[idx]
+    col = rays.zone[idx] % zn
+    for step, has in ((1, col != zn - 1), (-1, col != 0)):
+        target = comp + step
+        pos = np.clip(np.searchsorted(comp_s, target), 0, len(comp_s) - 1)
+        found = has & (comp_s[pos] == target)
+        nb = srt[pos]
+        jump = found & hit & (~hit[nb] | (np.abs(rng - rng[nb]) > step_m))
+        edge[idx[jump]] = True
+    return edge
+
+
 def assemble_scan(rays: RangeRays, track: AttitudeTrack | InertialNavigator, theta_ref: float, velocity_map: np.ndarray,
                   cfg: SlamConfig, zones_per_side: int | None = None) -> Scan:
     """Level, filter and motion-compensate a batch of rays into one scan.
@@ -327,17 +375,28 @@ def assemble_scan(rays: RangeRays, track: AttitudeTrack | InertialNavigator, the
     keys = np.where(rays.sensor >= 0, rays.sensor.astype(np.int64) * 256 + rays.zone, -1)[keep_hit]
     h_stamps = rays.stamps_ns[keep_hit]
     h_cycles = rays.cycle_ns[keep_hit]
+    m = cfg.matcher
+    weighted = m.edge_hit_weight < 1.0
+    h_w = np.zeros(0, np.float32)
+    if weighted:
+        h_w = np.where(range_edges(rays, zones_per_side, m.edge_range_step_m), m.edge_hit_weight, 1.0)[keep_hit]
     if f.voxel_size_m > 0 and len(hits):
         key = np.floor(hits / f.voxel_size_m).astype(np.int64)
         _, first = np.unique(key[:, 0] * 1_000_003 + key[:, 1], return_index=True)
         first.sort()
         hits, hit_o, keys, h_stamps, h_cycles = hits[first], hit_o[first], keys[first], h_stamps[first], h_cycles[first]
+        if weighted:
+            h_w = h_w[first]
     sf = cfg.surfaces
     line = np.zeros((0, 2))
+    l_w = np.zeros(0, np.float32)
     if sf.enabled and len(hits) > 1:
         a, b = surface_links(hits, keys, h_stamps, h_cycles, zones_per_side, sf.max_link_distance_m,
                              sf.max_link_time_s, sf.join_adjacent_zones)
         line = segment_samples(hits[a], hits[b], cfg.grid.resolution_m)
+        if weighted:
+            # A surface sample weighs what the lighter of the two hits it joins weighs.
+            l_w = np.repeat(np.minimum(h_w[a], h_w[b]), segment_counts(hits[a], hits[b], cfg.grid.resolution_m))
     fo = o_xy[keep_free]
     fe = e_xy[keep_free]
     if len(fe) > f.max_free_rays_per_scan:
@@ -348,6 +407,8 @@ def assemble_scan(rays: RangeRays, track: AttitudeTrack | InertialNavigator, the
         hit_origins_xy=hit_o.astype(np.float32), free_origins_xy=fo.astype(np.float32),
         free_ends_xy=fe.astype(np.float32), n_rays=len(rays), n_dropped_z=n_dropped_z,
         sensors=np.unique(rays.sensor), line_xy=line.astype(np.float32), hit_keys=keys, hit_stamps_ns=h_stamps,
+        hit_weights=np.asarray(h_w, np.float32) if weighted else np.zeros(0, np.float32),
+        line_weights=np.asarray(l_w, np.float32) if weighted else np.zeros(0, np.float32),
     )
 
 
@@ -570,6 +631,7 @@ class LocalTrajectoryBuilder:
                 m.occupied_space_weight, m.translation_weight, m.rotation_weight, m.max_iterations,
                 free_pts, m.free_space_weight, g.known if m.skip_unknown else None, m.wall_window_cells,
                 max(m.wall_window_cells, 2) if m.degeneracy_from in GEOMETRIC_CRITERIA else 0,
+                scan.match_weights,
             )
             deg = degeneracy_of(res, m.degeneracy_from, m.degeneracy_ratio)
             match_cov = res.translation_covariance(m.position_sigma_m, cfg.pose_graph.degenerate_sigma_m)

@@ -245,9 +245,10 @@ def _geometric_information(prob, known, ox, oy, res, unknown, pts, pose, k):
 
 
 @nb.njit(cache=True)
-def _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, with_priors, walls):
+def _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, wts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, with_priors, walls):
     n = pts.shape[0]
-    s = w_occ / math.sqrt(max(n, 1))
+    s0 = w_occ / math.sqrt(max(n, 1))
+    weighted = wts.shape[0] > 0
     cs = math.cos(pose[2])
     sn = math.sin(pose[2])
     H = np.zeros((3, 3))
@@ -257,6 +258,7 @@ def _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_fre
     for i in range(n):
         px = pts[i, 0]
         py = pts[i, 1]
+        s = s0 * wts[i] if weighted else s0
         gx, gy = _grid_xy(px, py, cs, sn, pose, ox, oy, res)
         if _unobserved(known, gx, gy):
             # Never observed: no gradient (the frontier of a half-seen wall would pull the
@@ -283,7 +285,7 @@ def _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_fre
     # Free-space evidence: a sample the scan saw as empty costs only where the grid believes
     # occupied (above the unknown value); unknown and free cells are neutral to it. Weighted
     # like a hit point (same 1/sqrt(N) scale) times w_free.
-    sf = w_free * s
+    sf = w_free * s0
     for i in range(free_pts.shape[0]):
         px = free_pts[i, 0]
         py = free_pts[i, 1]
@@ -315,12 +317,12 @@ def _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_fre
 
 
 @nb.njit(cache=True)
-def _lm_solve(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, initial, prior, w_occ, w_t, w_r, max_iterations, wall_k):
+def _lm_solve(prob, known, ox, oy, res, unknown, pts, wts, free_pts, w_free, initial, prior, w_occ, w_t, w_r, max_iterations, wall_k):
     pose = initial.copy()
     # The walls' directions are taken once, at the start: a match moves the points by centimetres,
     # and fixed directions make each iteration a plain point-to-line least-squares step.
     walls = _wall_tangents(prob, known, ox, oy, res, unknown, pts, pose, wall_k)
-    cost, H, g, score = _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, True, walls)
+    cost, H, g, score = _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, wts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, True, walls)
     lam = 1e-3
     for _ in range(max_iterations):
         A = H.copy()
@@ -329,7 +331,7 @@ def _lm_solve(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, initial,
         step = -np.linalg.solve(A, g)
         cand = pose + step
         c_cost, c_H, c_g, c_score = _cost_and_normal_eqs(
-            prob, known, ox, oy, res, unknown, pts, free_pts, w_free, cand, prior, w_occ, w_t, w_r, True, walls
+            prob, known, ox, oy, res, unknown, pts, wts, free_pts, w_free, cand, prior, w_occ, w_t, w_r, True, walls
         )
         if c_cost < cost:
             pose = cand
@@ -344,7 +346,7 @@ def _lm_solve(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, initial,
             lam *= 10.0
             if lam > 1e6:
                 break
-    cost_pts, H_pts, _, score = _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, False, walls)
+    cost_pts, H_pts, _, score = _cost_and_normal_eqs(prob, known, ox, oy, res, unknown, pts, wts, free_pts, w_free, pose, prior, w_occ, w_t, w_r, False, walls)
     return pose, cost, H_pts, score, cost_pts
 
 
@@ -417,6 +419,7 @@ def match_least_squares(
     known: np.ndarray | None = None,
     wall_window: int = 0,
     geometric_window: int = 0,
+    weights: np.ndarray | None = None,
 ) -> MatchResult:
     """Refine a scan pose on the smooth grid (see module docstring).
 
@@ -437,14 +440,22 @@ def match_least_squares(
             the grid saw as free when ``known`` is given; 0 = off.
         geometric_window: > 0 also returns the point-to-line information from the wall normals
             found over this many cells either side of each point (degeneracy from the geometry).
+        weights: (N,) per-point weights (residual and Jacobian scaled by them; the 1/sqrt(N)
+            scale still counts points), None = all 1.
     """
     pts = np.ascontiguousarray(points_xy, np.float64)
+    if weights is None:
+        wts = np.zeros(0)
+    else:
+        wts = np.ascontiguousarray(weights, np.float64)
+        if wts.shape != (len(pts),):
+            raise ValueError(f"match_least_squares: weights of shape {wts.shape}, expected ({len(pts)},)")
     free = np.zeros((0, 2)) if free_points_xy is None or free_space_weight <= 0 else free_points_xy
     free = np.ascontiguousarray(free, np.float64)
     kn = np.zeros((0, 0), np.uint8) if known is None else known
     pose, cost, H, score, cost_pts = _lm_solve(
         grid_prob, kn, float(origin_xy[0]), float(origin_xy[1]), float(resolution_m), float(unknown_prob),
-        pts, free, float(free_space_weight), np.asarray(initial_pose, np.float64),
+        pts, wts, free, float(free_space_weight), np.asarray(initial_pose, np.float64),
         np.asarray(prior_pose, np.float64), float(occupied_space_weight), float(translation_weight),
         float(rotation_weight), int(max_iterations), int(wall_window),
     )

@@ -289,6 +289,7 @@ class PoseGraph:
             pts, found.pose, found.pose, m.occupied_space_weight, m.translation_weight, m.rotation_weight,
             m.max_iterations, known=sm.grid.known if m.skip_unknown else None, wall_window=m.wall_window_cells,
             geometric_window=max(m.wall_window_cells, 2) if shape in GEOMETRIC_CRITERIA else 0,
+            weights=node.scan.match_weights,
         )
         rel = refined.pose.copy()
         rel[2] = wrap_angle(rel[2])
