@@ -1,7 +1,5 @@
 """Edge zones (a horizontal neighbour found no target, or a range step) weigh less in the match."""
 
-import math
-
 import numpy as np
 import pytest
 
@@ -95,30 +93,19 @@ def test_segment_counts_match_segment_samples():
 
 
 @pytest.fixture(scope="module")
-def room_grid():
+def room_grid(planar_scan_xy):
     w = box_world()
     g = ProbabilityGrid(0.05, np.array([0.025, 0.025]), 4.0, 0.65, 0.4, 0.1, 0.9, 0.5)
     for p in [np.array([0.0, 0.0, 0.0]), np.array([0.3, 0.2, 0.2]), np.array([-0.4, 0.5, -0.3])]:
-        hits = _fan(w, p)
+        hits = planar_scan_xy(w, p, 720, 4.0)
         g.insert(np.tile(p[:2], (len(hits), 1)), transform_xy(p, hits), np.ones(len(hits), bool), 0.6)
     return w, g
 
 
-def _fan(world, pose, n=720, reach=4.0):
-    ang = np.linspace(-np.pi, np.pi, n, endpoint=False) + pose[2]
-    o = np.tile([pose[0], pose[1], 1.0], (n, 1))
-    d = np.column_stack([np.cos(ang), np.sin(ang), np.zeros(n)])
-    r = world.cast(o, d)
-    ok = r < reach
-    hits = o[ok, :2] + d[ok, :2] * r[ok, None]
-    c, s = math.cos(-pose[2]), math.sin(-pose[2])
-    return (hits - pose[:2]) @ np.array([[c, -s], [s, c]]).T
-
-
-def test_weighted_match_discounts_blended_points(room_grid):
+def test_weighted_match_discounts_blended_points(room_grid, planar_scan_xy):
     w, g = room_grid
     true = np.array([0.1, 0.1, 0.1])
-    good = _fan(w, true, n=120)
+    good = planar_scan_xy(w, true, 120, 4.0)
     # Half as many points again, each displaced 5 cm along +x of the scan frame (a blended edge
     # range sits between two surfaces like this): they drag the unweighted match off.
     rng = np.random.default_rng(3)
