@@ -243,6 +243,22 @@ def test_the_state_summary_reports_roll_and_pitch_of_a_tilted_start():
     assert s["sd_tilt_x_deg"] == pytest.approx(1.0) and s["sd_vx_mps"] == pytest.approx(0.3)
 
 
+def test_roll_pitch_of_matches_the_euler_angles_of_any_attitude():
+    from scipy.spatial.transform import Rotation
+
+    from tofslam.geometry import ypr_from_wxyz
+    from tofslam.slam.ins import roll_pitch_of
+
+    rng = np.random.default_rng(5)
+    ypr = np.column_stack([rng.uniform(-math.pi, math.pi, 50), rng.uniform(-1.4, 1.4, 50), rng.uniform(-3.0, 3.0, 50)])
+    for yaw, pitch, roll in ypr:
+        q = Rotation.from_euler("ZYX", [yaw, pitch, roll]).as_quat()[[3, 0, 1, 2]]
+        assert roll_pitch_of(q) == pytest.approx((roll, pitch), abs=1e-9)
+        assert roll_pitch_of(q) == pytest.approx(tuple(ypr_from_wxyz(q)[[2, 1]]), abs=1e-9)
+    # Past the pole the rounding of 2 (wy - xz) beyond 1 is clamped, not a math domain error.
+    assert roll_pitch_of(np.array([math.sqrt(0.5), 0.0, math.sqrt(0.5) + 1e-12, 0.0]))[1] == pytest.approx(math.pi / 2)
+
+
 def test_the_yaw_jacobian_is_the_derivative_of_the_yaw_under_a_global_attitude_error():
     # Tilted (roll 8 deg, pitch -5 deg) and turned (yaw 130 deg): the analytic row of the pose
     # measurement must equal central differences of atan2(R10, R00) under R -> Exp(dtheta) R.

@@ -59,7 +59,6 @@ from dataclasses import dataclass
 import numba as nb
 import numpy as np
 
-from tofslam.geometry import ypr_from_wxyz
 from tofslam.slam.imu import GRAVITY_MPS2, _qexp, _qmul, remove_heading
 
 
@@ -256,6 +255,16 @@ STATE_COLUMNS = (
 )
 
 
+def roll_pitch_of(q_wxyz: np.ndarray) -> tuple[float, float]:
+    """Roll and pitch (rad, intrinsic z-y'-x'', as :func:`tofslam.geometry.ypr_from_wxyz`) of one
+    unit quaternion, from the rotation matrix's last row. Written out because the per-node state
+    summary called scipy's Rotation 650 times a run: 0.12 s of a 2.8 s run (cProfile)."""
+    w, x, y, z = (float(v) for v in q_wxyz)
+    pitch = math.asin(max(-1.0, min(1.0, 2.0 * (w * y - x * z))))
+    roll = math.atan2(2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y))
+    return roll, pitch
+
+
 def _yaw_of(R: np.ndarray) -> np.ndarray:
     return np.arctan2(R[..., 1, 0], R[..., 0, 0])
 
@@ -414,7 +423,7 @@ class InertialNavigator:
 
     def state_summary(self) -> np.ndarray:
         """(len(STATE_COLUMNS),) the current state and its sigmas, in the order of ``STATE_COLUMNS``."""
-        _, pitch, roll = ypr_from_wxyz(self.x[0:4])
+        roll, pitch = roll_pitch_of(self.x[0:4])
         sd = np.sqrt(np.maximum(np.diag(self.P), 0.0))
         return np.concatenate([
             self.x[7:9], [math.degrees(roll), math.degrees(pitch)], self.x[10:16],
