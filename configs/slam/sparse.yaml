@@ -121,6 +121,7 @@ loop_closure:
   split_yaw: true
   optimize_every_n_nodes: 30
   final_search_flagged: true
+  final_linear_window_m: null
   unverified_after_s: 2.0
   unverified_gap_nodes: 2
   thin_below_hits: null

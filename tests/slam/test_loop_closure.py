@@ -24,8 +24,9 @@ def _node(i, pose_local, scan, submaps):
                 submaps[0], True, False)
 
 
-def _drifted_loop(planar_scan_xy, sampling_ratio: float, ramp: tuple[int, int] = (0, 40), min_score: float = 0.55):
-    """A loop around the room whose local SLAM drifted linearly to (0.30 m, -0.20 m, 3 degrees) at
+def _drifted_loop(planar_scan_xy, sampling_ratio: float, ramp: tuple[int, int] = (0, 40), min_score: float = 0.55,
+                  drift_end: tuple[float, float, float] = (0.30, -0.20, 3.0), linear_window_m: float = 1.0):
+    """A loop around the room whose local SLAM drifted linearly to ``drift_end`` (m, m, degrees) at
     the end, over the nodes ``ramp`` (from, to); the last six nodes, back near the start, are
     searched against submap 0 (the share ``sampling_ratio`` of them). Returns (graph, truth, n)."""
     world = box_world()
@@ -33,11 +34,12 @@ def _drifted_loop(planar_scan_xy, sampling_ratio: float, ramp: tuple[int, int] =
     cfg.loop_closure.sampling_ratio = sampling_ratio
     cfg.loop_closure.min_score = min_score
     cfg.loop_closure.max_distance_m = 3.0
+    cfg.loop_closure.linear_window_m = linear_window_m
     n = 40
     ph = np.linspace(0, 2 * np.pi, n)
     truth = np.column_stack([1.4 * np.sin(ph), 0.8 * (1 - np.cos(ph)) - 0.4, 0.3 * np.sin(ph)])
     share = np.clip((np.arange(n) - ramp[0]) / max(ramp[1] - 1 - ramp[0], 1), 0.0, 1.0)
-    drift = np.outer(share, [0.30, -0.20, math.radians(3.0)])
+    drift = np.outer(share, [drift_end[0], drift_end[1], math.radians(drift_end[2])])
     local = truth + drift
     g = cfg.grid
     submaps, nodes = [], []
@@ -105,6 +107,22 @@ def test_the_final_search_finds_the_closures_sampling_skipped_for_flagged_nodes_
     added = graph.search_flagged()
     assert added >= 2 and {c.node for c in graph.closures} <= set(range(37, n))
     assert graph.search_flagged() == 0  # pairs searched once are not searched again
+    graph.optimize()
+    assert _end_error_m(graph, truth, n) < 0.1
+
+
+def test_the_final_search_over_a_wider_window_reaches_nodes_drifted_beyond_the_online_one(planar_scan_xy):
+    # 0.36 m of drift at the end: beyond an online search window of 0.1 m around the drifted pose.
+    graph, truth, n = _drifted_loop(planar_scan_xy, 1.0, linear_window_m=0.1)
+    assert not [c for c in graph.closures if c.node >= 34 and c.submap == 0]
+    for i in range(34, n):
+        graph._nodes[i].flags.append("unmapped")
+    assert graph.search_flagged() == 0  # the same window again finds nothing
+    assert _end_error_m(graph, truth, n) > 0.3
+    graph.cfg.loop_closure.final_linear_window_m = 1.0
+    added = graph.search_flagged()
+    assert added >= 4 and all(c.node >= 34 and c.submap == 0 for c in graph.closures)
+    assert graph.search_flagged() == 0  # searched once over the wide window too
     graph.optimize()
     assert _end_error_m(graph, truth, n) < 0.1
 

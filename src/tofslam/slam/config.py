@@ -439,6 +439,11 @@ class LoopClosureConfig(StrictModel):
                     "(measured: thesis-2d-physical at held-out seeds 3-4 summed 1085 -> 993 cm, rows lost 1 -> 0; "
                     "office-c at seeds 0-4 3046 -> 2982 cm, tracked 11 -> 12 of 30)",
     )
+    final_linear_window_m: float | None = Field(
+        None, gt=0.0,
+        description="the final search's linear window for the flagged nodes, wider than linear_window_m to reach a node "
+                    "that drifted beyond it (the pairs searched online are searched again); null = linear_window_m",
+    )
     unverified_after_s: float = Field(
         2.0, ge=0.0,
         description="a stretch of low-quality nodes at least this long, timed from the last good node before it (gaps "

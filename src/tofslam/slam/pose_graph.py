@@ -184,7 +184,7 @@ class PoseGraph:
         self._odometry_factors: dict[tuple[int, int], tuple] = {}
         self._submaps: list[Submap] = []
         self._viewpoint_cache: dict[int, tuple[tuple[int, int], np.ndarray]] = {}
-        self._searched: set[tuple[int, int]] = set()  # (node, submap) pairs searched already
+        self._searched: set[tuple] = set()  # (node, submap) pairs searched already (+ window when wider)
         # The local heading's drift rate the closures measured (pose_graph.heading_drift_min_span_s),
         # taken out of the intra-submap and odometry yaw; 0 until measured.
         self.heading_drift_rad_s = 0.0
@@ -226,12 +226,22 @@ class PoseGraph:
 
     def search_flagged(self) -> int:
         """Search every flagged node against every finished submap it is near, unsampled, skipping
-        the pairs searched before ('thin' alone does not count). Returns the number of closures added."""
+        the pairs searched before ('thin' alone does not count). Returns the number of closures added.
+
+        With ``loop_closure.final_linear_window_m`` wider than the online window, the pairs searched
+        before are searched again over the wider window (those that gave a closure are not): a
+        flagged node may have drifted further than the online search allows for.
+        """
+        lc = self.cfg.loop_closure
+        wide = lc.final_linear_window_m if lc.final_linear_window_m is not None and \
+            lc.final_linear_window_m > lc.linear_window_m else None
+        closed = {(c.node, c.submap) for c in self.closures} if wide else set()
         before = len(self.closures)
         for node in self._nodes:
             if node.flags and node.flags != ["thin"]:
                 for k in self.pyramids:
-                    self._try_closure(node, k, sample=False)
+                    if (node.index, k) not in closed:
+                        self._try_closure(node, k, sample=False, window_m=wide)
         return len(self.closures) - before
 
     def search_new_node(self, node: Node) -> None:
@@ -265,19 +275,22 @@ class PoseGraph:
             self._viewpoint_cache[k] = hit
         return hit[1]
 
-    def _try_closure(self, node: Node, k: int, sample: bool = True) -> None:
+    def _try_closure(self, node: Node, k: int, sample: bool = True, window_m: float | None = None) -> None:
+        """Search node against finished submap k (``window_m``: a linear window other than the online one)."""
         lc = self.cfg.loop_closure
-        if (node.index, k) in self._searched or not self._eligible(node, k):
+        key = (node.index, k) if window_m is None else (node.index, k, window_m)
+        if key in self._searched or not self._eligible(node, k):
             return
         if sample and self.rng.random() > lc.sampling_ratio:
             return
-        self._searched.add((node.index, k))
+        self._searched.add(key)
         self.n_searches += 1
         prior = compose(inverse(self.submap_global[k]), self.node_global[node.index])
         pyr = self.pyramids[k]
         pts = node.scan.match_points
         found = branch_and_bound_match(
-            pyr, pts, prior, lc.linear_window_m, math.radians(lc.angular_window_deg), lc.min_score
+            pyr, pts, prior, lc.linear_window_m if window_m is None else window_m, math.radians(lc.angular_window_deg),
+            lc.min_score,
         )
         if found is None:
             return
