@@ -125,6 +125,16 @@ def test_the_final_search_over_a_wider_window_reaches_nodes_drifted_beyond_the_o
     assert graph.search_flagged() == 0  # searched once over the wide window too
     graph.optimize()
     assert _end_error_m(graph, truth, n) < 0.1
+    # A pair that already gave a closure is not searched again: no node-submap pair twice.
+    graph, _, _ = _drifted_loop(planar_scan_xy, 1.0)
+    online = [(c.node, c.submap) for c in graph.closures]
+    assert len(online) >= 3
+    for i in range(34, n):
+        graph._nodes[i].flags.append("unmapped")
+    graph.cfg.loop_closure.final_linear_window_m = 2.0
+    graph.search_flagged()
+    pairs = [(c.node, c.submap) for c in graph.closures]
+    assert len(pairs) == len(set(pairs)) and set(online) <= set(pairs)
 
 
 def test_only_nodes_near_one_of_a_submaps_viewpoints_are_searched():
