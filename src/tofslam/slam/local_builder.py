@@ -407,8 +407,7 @@ def assemble_scan(rays: RangeRays, track: AttitudeTrack | InertialNavigator, the
         hit_origins_xy=hit_o.astype(np.float32), free_origins_xy=fo.astype(np.float32),
         free_ends_xy=fe.astype(np.float32), n_rays=len(rays), n_dropped_z=n_dropped_z,
         sensors=np.unique(rays.sensor), line_xy=line.astype(np.float32), hit_keys=keys, hit_stamps_ns=h_stamps,
-        hit_weights=np.asarray(h_w, np.float32) if weighted else np.zeros(0, np.float32),
-        line_weights=np.asarray(l_w, np.float32) if weighted else np.zeros(0, np.float32),
+        hit_weights=np.asarray(h_w, np.float32), line_weights=np.asarray(l_w, np.float32),
     )
 
 

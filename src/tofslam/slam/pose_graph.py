@@ -92,6 +92,8 @@ END_OF_RUN_FLAGS = ("map_conflict", "unverified", "open_drift", "thin")
 # Of them, those that loosen a node in the last optimization (untied_nodes) and have it searched
 # against every submap near it (search_flagged); 'thin' only reports.
 UNTYING_FLAGS = ("map_conflict", "unverified", "open_drift")
+# The flags that only report: a node carrying no other is treated as unflagged.
+REPORT_ONLY_FLAGS = ("thin",)
 
 
 _FREE = 1e3
@@ -238,7 +240,7 @@ class PoseGraph:
         closed = {(c.node, c.submap) for c in self.closures} if wide else set()
         before = len(self.closures)
         for node in self._nodes:
-            if node.flags and node.flags != ["thin"]:
+            if any(f not in REPORT_ONLY_FLAGS for f in node.flags):
                 for k in self.pyramids:
                     if (node.index, k) not in closed:
                         self._try_closure(node, k, sample=False, window_m=wide)
