@@ -31,6 +31,8 @@ imu:
   gyro_bias_walk_rad_s2_sqrt_hz: 2.0e-05
   map_yaw_sigma_deg: 0.0
   map_yaw_time_s: 10.0
+  wind_sigma_mps: null
+  wind_time_s: 2.0
   accel_noise_density_m_s2_sqrt_hz: 0.002
   accel_bias_walk_m_s3_sqrt_hz: 0.0004
   use_message_covariance: true

@@ -48,7 +48,8 @@ def test_each_node_carries_the_navigator_state(flight):
     assert np.sqrt(np.mean(np.sum((est - v) ** 2, axis=1))) < 0.04
     assert nav[-1, col["accel_bias_x_mps2"]] == pytest.approx(0.03, abs=0.01)
     assert nav[-1, col["accel_bias_y_mps2"]] == pytest.approx(-0.03, abs=0.01)
-    assert np.all(nav[:, col["sd_vx_mps"]:] > 0.0)
+    assert np.all(nav[:, col["sd_vx_mps"]:col["sd_accel_bias_z_mps2"] + 1] > 0.0)
+    assert np.all(nav[:, [col["wind_x_mps"], col["wind_y_mps"]]] == 0.0)  # no wind state by default
     assert np.all(np.abs(nav[:, [col["roll_deg"], col["pitch_deg"]]]) < 2.0)
 
 
@@ -94,8 +95,9 @@ def test_cli_writes_a_complete_run_folder(flight, tmp_path):
     assert rows[0].endswith(",n_free,map_conflict,vx_mps,vy_mps,roll_deg,pitch_deg,gyro_bias_x_rad_s,gyro_bias_y_rad_s,"
                             "gyro_bias_z_rad_s,accel_bias_x_mps2,accel_bias_y_mps2,accel_bias_z_mps2,sd_vx_mps,"
                             "sd_vy_mps,sd_tilt_x_deg,sd_tilt_y_deg,sd_gyro_bias_x_rad_s,sd_gyro_bias_y_rad_s,"
-                            "sd_gyro_bias_z_rad_s,sd_accel_bias_x_mps2,sd_accel_bias_y_mps2,sd_accel_bias_z_mps2")
-    assert all(len(r.split(",")) == 33 for r in rows)
+                            "sd_gyro_bias_z_rad_s,sd_accel_bias_x_mps2,sd_accel_bias_y_mps2,sd_accel_bias_z_mps2,"
+                            "wind_x_mps,wind_y_mps")
+    assert all(len(r.split(",")) == 35 for r in rows)
     from tofslam.slam.app import MATCH_COLUMNS
 
     matches = (out / "matches.csv").read_text().strip().splitlines()

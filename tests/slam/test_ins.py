@@ -449,3 +449,56 @@ def test_a_match_beyond_the_gate_fades_the_covariance_by_its_chi2_over_the_gate(
     within.update_pose(stamp + 200_000_000, z2, R, fade_beyond_chi2=1e6, max_fade=10.0)
     again.update_pose(stamp + 200_000_000, z2, R)
     assert np.array_equal(within.x, again.x) and np.array_equal(within.P, again.P)
+
+
+def _gust_hover(wind_sigma, mu=0.15, gust=0.3, gust_from=(10.0, 12.0), duration_s=16.0):
+    """A level hover at the origin, held there by position fixes every 0.25 s (5 cm), through a gust:
+    the air moves at ``gust`` m/s along x over ``gust_from``, so the body specific force along x
+    is -mu (0 - gust) = mu gust there. Returns the navigator's (t, v_x, wind_x) after every fix."""
+    t, gyro, acc = _stream(duration_s)
+    acc[(t >= gust_from[0]) & (t < gust_from[1]), 0] = mu * gust
+    noise = replace(NOISE, initial_accel_bias_sigma=0.01, rotor_drag_per_s=mu, rotor_drag_sigma=0.005,
+                    wind_sigma=wind_sigma, wind_time_s=2.0)
+    nav = InertialNavigator(_ns(t), gyro, acc, noise, max_gap_s=0.1)
+    fix = np.diag([0.05**2, 0.05**2, 1e-4])
+    out = []
+    for k in range(1, int(duration_s * 4)):
+        stamp = T0 + k * 250_000_000
+        nav.update_pose(stamp, np.zeros(3), fix)
+        out.append((k * 0.25, float(nav.velocity[0]), float(nav.x[17])))
+    return np.array(out)
+
+
+def test_a_gust_is_taken_as_wind_not_as_velocity_when_the_wind_is_modelled():
+    plain = _gust_hover(0.0)
+    windy = _gust_hover(0.15)
+    during = (plain[:, 0] > 10.5) & (plain[:, 0] <= 12.0)
+    # Without a wind state the drag's airspeed is the ground velocity: the gust's 0.3 m/s of air
+    # reads as the drone flying at -0.3 m/s, and only the position fixes resist it.
+    assert plain[during, 1].min() < -0.1
+    assert np.all(plain[:, 2] == 0.0)  # (the state is there but never moves)
+    # With one the gust is wind (most of it, within its 0.15 m/s sigma) and the velocity stays near 0.
+    assert np.abs(windy[during, 1]).max() < 0.5 * np.abs(plain[during, 1]).max()
+    assert windy[during, 2].max() > 0.15
+    # Once the gust has passed, the wind estimate falls back within a second instead of staying.
+    after = (windy[:, 0] > 12.5) & (windy[:, 0] <= 13.0)
+    assert np.abs(windy[after, 2]).max() < 0.05
+
+
+def test_the_drag_jacobian_holds_the_wind_states():
+    mu = 0.15
+    t, gyro, acc = _drag_flight(mu, 1.0, 0.0)
+    noise = replace(NOISE, rotor_drag_per_s=mu, wind_sigma=0.15, map_yaw_sigma=math.radians(0.1))
+    nav = InertialNavigator(_ns(t), gyro, acc, noise, max_gap_s=0.1)
+    nav.advance_to(T0 + 2_000_000_000)
+    assert nav.n_err == 18 and nav.P[16, 16] == pytest.approx(0.15**2, rel=0.1)
+    nav.x[7:10] = [0.8, -0.3, 0.0]
+    nav.x[17:19] = [0.1, 0.05]
+    r0, H = nav._drag_rows(mu)
+    for j, i in ((17, 16), (18, 17)):  # the nominal wind index, its error state's
+        nav.x[j] += 1e-6
+        r1, _ = nav._drag_rows(mu)
+        nav.x[j] -= 1e-6
+        # r = f - h: a wind dw changes h by -mu R^T (-dw) = mu R^T dw, so r by -H dw.
+        np.testing.assert_allclose((r1 - r0) / 1e-6, -H[:, i], atol=1e-6)
+    assert np.abs(H[:, 16:18]).max() > 0.1

@@ -134,6 +134,14 @@ class ImuConfig(StrictModel):
                     "Family defaults: dense 0.1 deg / 3 s (30 sweeps a second), multizone and sparse 0",
     )
     map_yaw_time_s: float = Field(10.0, gt=0.0, description="ins: correlation time of map_yaw_sigma_deg's error, s")
+    wind_sigma_mps: float | None = Field(
+        None, gt=0.0,
+        description="ins, with rotor_drag: the std of the horizontal air velocity (draughts, the rotors' own wash off "
+                    "walls), a first-order Gauss-Markov state per map axis of correlation time wind_time_s. The "
+                    "drag measures the airspeed, and a wind correlated over seconds taken as white noise at every "
+                    "match counts the same error many times over. null = not modelled",
+    )
+    wind_time_s: float = Field(2.0, gt=0.0, description="ins: correlation time of wind_sigma_mps's air velocity, s")
     accel_noise_density_m_s2_sqrt_hz: float = Field(
         2.0e-3, gt=0.0, description="ins: accelerometer white noise (datasheet); the message's covariance replaces it when given"
     )

@@ -20,6 +20,13 @@ can carry that measurement of the velocity, which bounds the dead-reckoning drif
 leaves a direction open (a corridor, a room wider than the reach): without it a 0.05 m/s^2 bias
 error grows into metres per second there (office-c, unseen: runs 100-400 m off).
 
+Wind (``wind_sigma``, an option): the drag measures the airspeed, the velocity minus the air's,
+and the air in a building moves too (draughts, the rotors' wash off walls). Taken as white noise
+in ``rotor_drag_sigma``, a gust held for seconds enters every match's drag measurement with the
+same sign, as many independent errors; with the option two more error states hold the air's
+map-frame velocity (first-order Gauss-Markov per axis: std ``wind_sigma``, correlation time
+``wind_time_s``), and ``rotor_drag_sigma`` keeps only the model's and the accelerometer's white part.
+
 Correlated yaw fixes (``map_yaw_sigma``; the dense family's): a matched yaw is measured against maps
 built from earlier matches, and a scan much like the last ones (at rest, in a slow turn, the dense
 LIDAR's 30 sweeps a second) is matched with much the same error, so its error is far from white.
@@ -81,6 +88,10 @@ class InsNoise:
         force is averaged over this window.
         map_yaw_sigma: rad, std of the matched yaw's slowly varying error, a first-order Gauss-Markov
             process of correlation time ``map_yaw_time_s`` (0 = not modelled; see :class:`InertialNavigator`).
+        wind_sigma: m/s, std of the horizontal air velocity the rotor drag measures against, a
+            first-order Gauss-Markov process of correlation time ``wind_time_s`` per map axis (0 = not
+            modelled: the drag's airspeed is the ground velocity, and its error is all in
+            ``rotor_drag_sigma``, white).
     """
 
     gyro_noise: float
@@ -99,6 +110,8 @@ class InsNoise:
     rotor_drag_window_s: float = 0.2
     map_yaw_sigma: float = 0.0
     map_yaw_time_s: float = 10.0
+    wind_sigma: float = 0.0
+    wind_time_s: float = 2.0
 
 
 @nb.njit(cache=True, inline="always")
@@ -115,10 +128,12 @@ def _qmat(q):
 def _step(x, P, w, f, dt, q_noise, gap, g):
     """One propagation step of ``dt`` with body rate ``w`` and specific force ``f`` (in place).
 
-    x: (17,) nominal state q(4) p(3) v(3) bg(3) ba(3) and the matched yaw's slow error (1); P:
-    (15, 15) error covariance, or (16, 16) with that error (first-order Gauss-Markov, no coupling).
-    q_noise: (8,) gyro, gyro-bias, accel, accel-bias densities (squared), gap accel, gap rate
-    sigmas, the matched yaw error's variance and correlation time.
+    x: (19,) nominal state q(4) p(3) v(3) bg(3) ba(3), the matched yaw's slow error (1) and the
+    wind's map-frame x, y (2); P: the (15, 15) error covariance, then the yaw error's row and the
+    wind's two when modelled (each first-order Gauss-Markov, with no coupling in the dynamics).
+    q_noise: (10,) gyro, gyro-bias, accel, accel-bias densities (squared), gap accel, gap rate
+    sigmas, the matched yaw error's variance and correlation time, the wind's variance and
+    correlation time (a variance of 0: not modelled).
     """
     q = x[0:4]
     bg = x[10:13]
@@ -161,14 +176,24 @@ def _step(x, P, w, f, dt, q_noise, gap, g):
         Pn[6 + k, 6 + k] += qt
         Pn[9 + k, 9 + k] += q_noise[1] * dt
         Pn[12 + k, 12 + k] += q_noise[3] * dt
-    if ns > 15:
-        # First-order Gauss-Markov: e' = -e / tau + w, stationary variance sigma^2.
+    # First-order Gauss-Markov states: e' = -e / tau + w, stationary variance sigma^2.
+    iw = 15
+    if q_noise[6] > 0:
         a = math.exp(-dt / q_noise[7])
         x[16] *= a
         for k in range(ns):
             Pn[15, k] *= a
             Pn[k, 15] *= a
         Pn[15, 15] += q_noise[6] * (1.0 - a * a)
+        iw = 16
+    if q_noise[8] > 0:
+        a = math.exp(-dt / q_noise[9])
+        for j in range(2):
+            x[17 + j] *= a
+            for k in range(ns):
+                Pn[iw + j, k] *= a
+                Pn[k, iw + j] *= a
+            Pn[iw + j, iw + j] += q_noise[8] * (1.0 - a * a)
     P[:, :] = 0.5 * (Pn + Pn.T)
 
 
@@ -244,7 +269,8 @@ def _level_quaternion(accel: np.ndarray, gyro: np.ndarray | None = None, t_s: np
 
 # What :meth:`InertialNavigator.state_summary` returns, in order (the run folder's quality.csv
 # gets these columns). Velocity in the map frame; roll and pitch intrinsic z-y'-x''; biases in
-# the body frame; sigmas from the filter's covariance (tilt errors about the map's x and y axes).
+# the body frame; sigmas from the filter's covariance (tilt errors about the map's x and y axes);
+# the wind in the map frame (0 unless imu.wind_sigma_mps models it).
 STATE_COLUMNS = (
     "vx_mps", "vy_mps", "roll_deg", "pitch_deg",
     "gyro_bias_x_rad_s", "gyro_bias_y_rad_s", "gyro_bias_z_rad_s",
@@ -252,6 +278,7 @@ STATE_COLUMNS = (
     "sd_vx_mps", "sd_vy_mps", "sd_tilt_x_deg", "sd_tilt_y_deg",
     "sd_gyro_bias_x_rad_s", "sd_gyro_bias_y_rad_s", "sd_gyro_bias_z_rad_s",
     "sd_accel_bias_x_mps2", "sd_accel_bias_y_mps2", "sd_accel_bias_z_mps2",
+    "wind_x_mps", "wind_y_mps",
 )
 
 
@@ -337,12 +364,16 @@ class InertialNavigator:
         self.max_gap_s = float(max_gap_s)
         self._qn = np.array([noise.gyro_noise**2, noise.gyro_bias_walk**2, noise.accel_noise**2,
                              noise.accel_bias_walk**2, noise.gap_accel_sigma, noise.gap_rate_sigma, noise.map_yaw_sigma**2,
-                             noise.map_yaw_time_s])
+                             noise.map_yaw_time_s, noise.wind_sigma**2, noise.wind_time_s])
         n0 = max(2, int(np.searchsorted(self.t_s, level_window_s)))
-        x = np.zeros(17)
+        x = np.zeros(19)
         x[0:4] = _level_quaternion(self.accel[:n0], self.gyro[:n0], self.t_s[:n0])
         self.x = x
-        self.n_err = 16 if noise.map_yaw_sigma > 0 else 15
+        self._has_map_yaw = noise.map_yaw_sigma > 0
+        self._has_wind = noise.wind_sigma > 0
+        # The wind's two error states follow the yaw error's (when modelled).
+        self._iw = 16 if self._has_map_yaw else 15
+        self.n_err = self._iw + (2 if self._has_wind else 0)
         P = np.zeros((self.n_err, self.n_err))
         P[0:3, 0:3] = np.eye(3) * 1e-8
         P[3:6, 3:6] = np.eye(3) * noise.initial_velocity_sigma**2
@@ -350,12 +381,14 @@ class InertialNavigator:
         P[8, 8] = 1e-8  # the map frame is the initial heading
         P[9:12, 9:12] = np.eye(3) * noise.initial_gyro_bias_sigma**2
         P[12:15, 12:15] = np.eye(3) * noise.initial_accel_bias_sigma**2
-        if self.n_err > 15:
+        if self._has_map_yaw:
             P[15, 15] = noise.map_yaw_sigma**2
+        if self._has_wind:
+            P[self._iw, self._iw] = P[self._iw + 1, self._iw + 1] = noise.wind_sigma**2
         self.P = P
         self.t = 0.0
         self.k_next = 1
-        self.hist = np.zeros((len(self.t_s), 17))
+        self.hist = np.zeros((len(self.t_s), 19))
         self.hist[0] = x
         self._checkpoint = (self.t, self.k_next, self.x.copy(), self.P.copy())
         # The last pose update's prediction: (x, y, yaw) and its (3, 3) covariance, before the update.
@@ -427,7 +460,7 @@ class InertialNavigator:
         sd = np.sqrt(np.maximum(np.diag(self.P), 0.0))
         return np.concatenate([
             self.x[7:9], [math.degrees(roll), math.degrees(pitch)], self.x[10:16],
-            sd[3:5], np.degrees(sd[6:8]), sd[9:15],
+            sd[3:5], np.degrees(sd[6:8]), sd[9:15], self.x[17:19],
         ])
 
     def _states_at(self, stamps_ns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -491,7 +524,7 @@ class InertialNavigator:
         H[2, 6] = -R[2, 0] * R[0, 0] / n2
         H[2, 7] = -R[2, 0] * R[1, 0] / n2
         H[2, 8] = 1.0
-        if self.n_err > 15:
+        if self._has_map_yaw:
             H[2, 15] = 1.0  # the matched yaw carries its slow error
         return H
 
@@ -511,11 +544,11 @@ class InertialNavigator:
     def _drag_rows(self, mu: float) -> tuple[np.ndarray, np.ndarray]:
         """Residual (2,) and Jacobian (2, 15) of the rotor-drag measurement of the body specific force.
 
-        h = -mu (R^T v)_xy + ba_xy. With the global attitude error (R_true = Exp(dtheta) R),
-        R_true^T v = R^T v + R^T [v]x dtheta.
+        h = -mu (R^T (v - w))_xy + ba_xy, w the wind (zero unless modelled). With the global attitude
+        error (R_true = Exp(dtheta) R), R_true^T a = R^T a + R^T [a]x dtheta.
         """
         Rm = self.rotation
-        v = self.x[7:10]
+        v = self.x[7:10] - np.array([self.x[17], self.x[18], 0.0])  # the airspeed
         h = -mu * (Rm.T @ v) + self.x[13:16]
         r = self._mean_specific_force()[:2] - h[:2]
         vx = np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
@@ -523,6 +556,8 @@ class InertialNavigator:
         H[:, 3:6] = -mu * Rm.T[:2]
         H[:, 6:9] = -mu * (Rm.T @ vx)[:2]
         H[0, 12] = H[1, 13] = 1.0
+        if self._has_wind:
+            H[:, self._iw:self._iw + 2] = mu * Rm.T[:2, :2]
         return r, H
 
     def update_pose(self, stamp_ns: int, z: np.ndarray, R: np.ndarray, use_drag: bool = True,
@@ -587,8 +622,10 @@ class InertialNavigator:
         self.x[0:4] = q / np.linalg.norm(q)
         self.x[10:13] += dx[9:12]
         self.x[13:16] += dx[12:15]
-        if self.n_err > 15:
+        if self._has_map_yaw:
             self.x[16] += dx[15]
+        if self._has_wind:
+            self.x[17:19] += dx[self._iw:self._iw + 2]
         IKH = np.eye(self.n_err) - K @ H
         P = IKH @ self.P @ IKH.T + K @ Rf @ K.T
         self.P = 0.5 * (P + P.T)
@@ -651,6 +688,8 @@ class InertialNavigator:
         reopen = [(3, sigma_mps), (4, sigma_mps), (5, sigma_mps), (6, n.initial_tilt_sigma), (7, n.initial_tilt_sigma)]
         reopen += [(i, n.initial_gyro_bias_sigma) for i in (9, 10)]
         reopen += [(i, n.initial_accel_bias_sigma) for i in (12, 13)]
+        if self._has_wind:
+            reopen += [(self._iw + j, n.wind_sigma) for j in range(2)]
         for i, sigma in reopen:
             self.P[i, :] = 0.0
             self.P[:, i] = 0.0
