@@ -542,7 +542,7 @@ class InertialNavigator:
         return self.noise.rotor_drag_per_s
 
     def _drag_rows(self, mu: float) -> tuple[np.ndarray, np.ndarray]:
-        """Residual (2,) and Jacobian (2, 15) of the rotor-drag measurement of the body specific force.
+        """Residual (2,) and Jacobian (2, n_err) of the rotor-drag measurement of the body specific force.
 
         h = -mu (R^T (v - w))_xy + ba_xy, w the wind (zero unless modelled). With the global attitude
         error (R_true = Exp(dtheta) R), R_true^T a = R^T a + R^T [a]x dtheta.
