@@ -176,25 +176,26 @@ def _step(x, P, w, f, dt, q_noise, gap, g):
         Pn[6 + k, 6 + k] += qt
         Pn[9 + k, 9 + k] += q_noise[1] * dt
         Pn[12 + k, 12 + k] += q_noise[3] * dt
-    # First-order Gauss-Markov states: e' = -e / tau + w, stationary variance sigma^2.
-    iw = 15
+    iw = 15  # the wind's first error state: after the matched yaw's when that is modelled
     if q_noise[6] > 0:
-        a = math.exp(-dt / q_noise[7])
-        x[16] *= a
-        for k in range(ns):
-            Pn[15, k] *= a
-            Pn[k, 15] *= a
-        Pn[15, 15] += q_noise[6] * (1.0 - a * a)
+        _gauss_markov_step(x, Pn, 16, 15, dt, q_noise[6], q_noise[7])
         iw = 16
     if q_noise[8] > 0:
-        a = math.exp(-dt / q_noise[9])
         for j in range(2):
-            x[17 + j] *= a
-            for k in range(ns):
-                Pn[iw + j, k] *= a
-                Pn[k, iw + j] *= a
-            Pn[iw + j, iw + j] += q_noise[8] * (1.0 - a * a)
+            _gauss_markov_step(x, Pn, 17 + j, iw + j, dt, q_noise[8], q_noise[9])
     P[:, :] = 0.5 * (Pn + Pn.T)
+
+
+@nb.njit(cache=True, inline="always")
+def _gauss_markov_step(x, Pn, ix, ip, dt, var, tau):
+    """Advance a first-order Gauss-Markov state (e' = -e / tau + w, stationary variance ``var``) by
+    ``dt``: its nominal value ``x[ix]`` and its error row/column ``ip`` of ``Pn`` (in place)."""
+    a = math.exp(-dt / tau)
+    x[ix] *= a
+    for k in range(Pn.shape[0]):
+        Pn[ip, k] *= a
+        Pn[k, ip] *= a
+    Pn[ip, ip] += var * (1.0 - a * a)
 
 
 @nb.njit(cache=True)
