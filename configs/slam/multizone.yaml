@@ -124,6 +124,8 @@ loop_closure:
   optimize_every_n_nodes: 30
   final_search_flagged: true
   final_linear_window_m: null
+  final_consensus_m: 0.5
+  final_consensus_window_s: 10.0
   unverified_after_s: 2.0
   unverified_gap_nodes: 2
   thin_below_hits: null
@@ -140,7 +142,7 @@ pose_graph:
   odometry_rotation_sigma_deg: 0.5
   heading_drift_min_span_s: 30.0
   heading_drift_from_closures: false
-  untied_intra_sigma_m: 0.5
+  untied_intra_sigma_m: 100.0
   max_iterations: 50
   online_relative_error_tol: 0.001
 output:

@@ -124,6 +124,8 @@ loop_closure:
   optimize_every_n_nodes: 30
   final_search_flagged: true
   final_linear_window_m: null
+  final_consensus_m: null
+  final_consensus_window_s: 10.0
   unverified_after_s: 2.0
   unverified_gap_nodes: 2
   thin_below_hits: null

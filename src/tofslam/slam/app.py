@@ -454,7 +454,7 @@ def _matches_csv(out: SlamOutput) -> str:
 
 CLOSURE_COLUMNS = ["t", "node", "submap", "submap_first_node", "submap_last_node", "origin_x", "origin_y",
                    "origin_yaw", "rel_x", "rel_y", "rel_yaw", "correction_m", "correction_yaw_deg", "score",
-                   "residual_m", "accepted", "weak_dir_deg", "weak_sigma_m"]
+                   "residual_m", "accepted", "weak_dir_deg", "weak_sigma_m", "left_out"]
 
 
 def _closures_csv(out: SlamOutput) -> str:
@@ -462,7 +462,8 @@ def _closures_csv(out: SlamOutput) -> str:
     (the frame is the local one moved to the submap's origin), how far that moves the node from its
     local pose (the correction the closure asks for), what the optimized graph made of it, and with
     ``loop_closure.weak_direction_from`` the direction its match constrained least (degrees, submap
-    frame) and its sigma along it."""
+    frame) and its sigma along it; ``left_out`` 1 when its stretch's consensus left it out of the
+    last optimization (``loop_closure.final_consensus_m``)."""
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
     w.writerow(CLOSURE_COLUMNS)
@@ -477,6 +478,7 @@ def _closures_csv(out: SlamOutput) -> str:
             f"{c.score:.4f}", f"{c.residual_m:.4f}", int(c.accepted),
             *(("", "") if c.weak_direction is None or c.weak_sigma_m is None else
               (f"{math.degrees(math.atan2(c.weak_direction[1], c.weak_direction[0])):.2f}", f"{c.weak_sigma_m:.4f}")),
+            int(c.left_out),
         ])
     return buf.getvalue()
 
@@ -572,6 +574,8 @@ def run_slam(
     report.lines.append(
         f"SLAM: {len(nodes)} nodes, {out.n_submaps} submaps, {out.n_loop_closures} loop closures "
         f"from {out.n_searches} searches, {out.n_optimizations} optimizations"
+        + (f"; {n_left} closures of untied stretches left out of the last optimization (they disagree with "
+           f"their stretch's consensus)" if (n_left := sum(c.left_out for c in out.closures)) else "")
     )
     unverified = float(np.mean([n.flags == ["unverified"] for n in nodes]))
     conflicts = int(sum("map_conflict" in n.flags for n in nodes))

@@ -452,6 +452,23 @@ class LoopClosureConfig(StrictModel):
         description="the final search's linear window for the flagged nodes, wider than linear_window_m to reach a node "
                     "that drifted beyond it (the pairs searched online are searched again); null = linear_window_m",
     )
+    final_consensus_m: float | None = Field(
+        None, gt=0.0,
+        description="in the run's last optimization, the untied nodes' closures must agree with each other: each "
+                    "implies a correction of the local trajectory (the node's pose the closure gives, composed with "
+                    "its local pose's inverse), and closures of nodes in one stretch (chained within "
+                    "final_consensus_window_s) should imply much the same one. Of a stretch's closures (at least 3) "
+                    "the largest set whose corrections lie within this many metres of one closure's is kept and the "
+                    "rest left out, when that set outnumbers every such set among the rest. A stretch back from a "
+                    "drift closes against the map from before it and against its own drifted submap, and a "
+                    "repeated structure gives wrong closures that agree with nothing else. Each closure votes with "
+                    "the share of its submap's nodes that are not untied: a submap built along the drift holds a "
+                    "drifted copy of the place it ends in. null = off. Family defaults: multizone 0.5, dense and "
+                    "sparse off",
+    )
+    final_consensus_window_s: float = Field(
+        10.0, gt=0.0, description="closures of nodes this close in time are judged together (final_consensus_m)",
+    )
     unverified_after_s: float = Field(
         2.0, ge=0.0,
         description="a stretch of low-quality nodes at least this long, timed from the last good node before it (gaps "
@@ -544,7 +561,10 @@ class PoseGraphConfig(StrictModel):
                     "the bend's, not their scans'). null = as stiff as every node's. Measured against null, cumulated "
                     "RMS summed (capped at 3 m): thesis-2d seeds 0-2 586 -> 577 cm (targets 44 -> 43 of 51); "
                     "thesis-2d-physical seeds 0-2 1166 -> 1119 cm, lost 3 -> 1; held out: thesis-2d-physical seeds 3-4 "
-                    "993 -> 976 cm, thesis-b seeds 3-5 152 -> 159 cm (lost 1 -> 2), office-c seeds 0-4 2982 -> 2987 cm",
+                    "993 -> 976 cm, thesis-b seeds 3-5 152 -> 159 cm (lost 1 -> 2), office-c seeds 0-4 2982 -> 2987 cm. "
+                    "The multizone family's 100 m leaves those nodes to the odometry between them (with "
+                    "loop_closure.final_consensus_m): their intra-submap constraints tie them to submaps that "
+                    "their own drifted poses built",
     )
     max_iterations: int = Field(50, ge=1)
     online_relative_error_tol: float = Field(
@@ -629,7 +649,28 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         # 95.4 cm, seed 3's worst 0.56 -> 0.49 m (all three under 0.5 m); physical 671.6 -> 687.9
         # cm, held-out 702.2 -> 683.0 cm (all rows tracked either way); office-c 2220 -> 2190
         # cm, tracked share 0.427 -> 0.446, runs lost 14 either way.
-        "loop_closure": {"weak_direction_from": "either", "max_weak_sigma_m": 0.2, "split_yaw": True},
+        # In the run's last optimization an untied stretch's closures must agree with each other
+        # (loop_closure.final_consensus_m, 0.5 m; each closure's vote is the share of its submap's
+        # nodes not untied), and its nodes keep no intra-submap constraint to speak of
+        # (pose_graph.untied_intra_sigma_m 100 m): their shape comes from the odometry between them.
+        # thesis-b at seed 0 came back from its open room closing against submap 0 (right within
+        # 0.1-0.3 m) and against submap 6, built along the 1.1 m drift (1.0-1.4 m off), and the
+        # graph settled between them: 0.95 m at worst. Measured (tofslam study, the 14 multizone rows,
+        # cumulated RMS summed, capped at 3 m; thesis-b's worst error): thesis-2d seeds 0-2 363.9 ->
+        # 355.0 cm, targets 38 -> 40 of 42, thesis-b 0.95 / 0.53 / 0.41 -> 0.27 / 0.43 / 0.43 m; held
+        # out, thesis-b seeds 3-5 0.66 / 0.49 / 0.38 -> 0.46 / 0.48 / 0.27 m; thesis-2d-physical seeds
+        # 0-2 671.6 -> 666.5 cm, thesis-b 0.68 / 0.58 / 0.57 -> 0.58 / 0.54 / 0.44 m; office-c seeds
+        # 0-4, its 25 multizone runs: 4659.5 -> 4158.6 cm, lost 14 -> 12. At 0.3 m: 350.6 / 666.1 cm, held-out thesis-b
+        # seed 4 0.50 m. Either alone: the consensus at 0.3 m with the 0.5 m intra constraints, thesis-b
+        # 0.81 / 0.59 / 0.40 m; the free stretch without it, lost at seed 0 (1.40 m: a repeated
+        # corridor's wrong closures pulled it). The consensus unweighted (by count) at 0.5 m: lost at
+        # seed 0 (the drifted submap's closures and the wrong ones outnumbered the right). Not for
+        # the dense family (office-c's dense row at seed 2 lost: 0.92 -> 1.31 m at worst; each part
+        # alone 21.9 / 20.3 cm against 18.0) or the sparse one (thesis-2d's 1x1 and 2x2 rows at
+        # seeds 0-2 106.4 -> 108.8 cm, worse on three of six; physical 473.3 -> 472.4 cm).
+        "loop_closure": {"weak_direction_from": "either", "max_weak_sigma_m": 0.2, "split_yaw": True,
+                         "final_consensus_m": 0.5},
+        "pose_graph": {"untied_intra_sigma_m": 100.0},
     },
     "dense": {
         # The thesis's dense settings (section 4.2.1.1): z band -0.10..0.50 m, min range 0.4 m;

@@ -163,6 +163,23 @@ def _free_with_neighbourhood(known: np.ndarray, prob: np.ndarray, free_prob: flo
     return out
 
 
+def _greedy_clique(agree: np.ndarray, among: np.ndarray, weight: np.ndarray) -> np.ndarray:
+    """(n,) bool: a set of mutually agreeing items among ``among`` (``agree``: (n, n) bool, symmetric,
+    true on the diagonal), grown greedily: each step takes, of the items that agree with all taken
+    so far, the one whose agreeing items among them weigh most (the first such on a tie). A
+    heuristic for the maximum-weight clique (exact search is exponential; a stretch's closures are
+    a few dozen at most)."""
+    taken = np.zeros(len(among), bool)
+    open_ = among.copy()
+    while open_.any():
+        score = np.where(open_, (agree & open_[None, :]).astype(float) @ weight, -np.inf)
+        k = int(np.argmax(score))
+        taken[k] = True
+        open_ &= agree[k]
+        open_[k] = False
+    return taken
+
+
 class PoseGraph:
     """Global poses of nodes and submaps, loop-closure search and optimization."""
 
@@ -562,6 +579,71 @@ class PoseGraph:
                 n_flagged += 1
         return n_flagged
 
+    def closure_correction(self, c: LoopClosure) -> np.ndarray:
+        """(3,) the correction closure ``c`` implies for the local trajectory at its node: the node's
+        global pose the closure gives (the submap's current pose composed with the closure) composed
+        with the node's local pose's inverse. Closures of nearby nodes that agree imply much the same
+        one, since the local trajectory barely drifts between them."""
+        implied = compose(self.submap_global[c.submap], c.relative_pose)
+        return compose(implied, inverse(self._nodes[c.node].pose_local))
+
+    def consensus_outliers(self, untied: frozenset[int]) -> frozenset[int]:
+        """Indices (into :attr:`closures`) of the untied nodes' closures that disagree with their
+        stretch's consensus (``loop_closure.final_consensus_m``; empty when off).
+
+        The closures of untied nodes are sorted by their node's time and chained into groups where
+        consecutive ones are at most ``final_consensus_window_s`` apart. Two closures agree when each
+        one's correction (:meth:`closure_correction`) puts the other's node within ``final_consensus_m``
+        of where the other closure puts it. Each closure votes with the share of its submap's nodes
+        that are not untied. In a group of three or more, the kept set is the heaviest one whose
+        closures all agree with each other (:func:`_greedy_clique`); the rest are outliers when the
+        kept set outweighs the heaviest such set among the rest (a tie decides nothing). Pairwise
+        consistency in the manner of PCM (Mangelson et al. 2018), reduced to one stretch's closures
+        against a local trajectory that barely drifts over a few seconds; hand-written, as gtsam has
+        no such selection.
+        """
+        lc = self.cfg.loop_closure
+        if lc.final_consensus_m is None or not untied:
+            return frozenset()
+        stamps = {n.index: n.stamp_ns for n in self._nodes}
+        cand = sorted((i for i, c in enumerate(self.closures) if c.node in untied), key=lambda i: stamps[self.closures[i].node])
+        groups: list[list[int]] = []
+        last_ns = None
+        for i in cand:
+            t = stamps[self.closures[i].node]
+            if last_ns is None or (t - last_ns) * 1e-9 > lc.final_consensus_window_s:
+                groups.append([])
+            groups[-1].append(i)
+            last_ns = t
+        # A closure's vote: the share of its submap's nodes not untied. A submap built along the drift
+        # holds a drifted copy of the place it ends in, and the nodes back from the drift close
+        # against it as readily as against the map from before.
+        tied = {k: sum(i not in untied for i in sm.node_ids) / len(sm.node_ids)
+                for k, sm in enumerate(self._submaps) if sm.node_ids}
+        out: set[int] = set()
+        for g in groups:
+            if len(g) < 3:
+                continue
+            # Closure a's correction applied to closure b's node, against where b puts it (both ways):
+            # compared at the nodes, a yaw difference counts by the distance between them, not by
+            # their distance from the map's origin.
+            cs = [self.closures[i] for i in g]
+            corr = np.array([self.closure_correction(c) for c in cs])
+            local = np.array([self._nodes[c.node].pose_local[:2] for c in cs])
+            implied = np.array([compose(self.submap_global[c.submap], c.relative_pose)[:2] for c in cs])
+            cos, sin = np.cos(corr[:, 2])[:, None], np.sin(corr[:, 2])[:, None]
+            px = corr[:, 0:1] + cos * local[None, :, 0] - sin * local[None, :, 1]   # (a, b)
+            py = corr[:, 1:2] + sin * local[None, :, 0] + cos * local[None, :, 1]
+            off = np.hypot(px - implied[None, :, 0], py - implied[None, :, 1])
+            near = np.maximum(off, off.T) <= lc.final_consensus_m
+            w = np.array([tied.get(c.submap, 0.0) for c in cs])
+            kept = _greedy_clique(near, np.ones(len(g), bool), w)
+            rest = ~kept
+            rival = _greedy_clique(near, rest, w) if rest.any() else rest
+            if w[kept].sum() > w[rival].sum():
+                out.update(g[k] for k in np.flatnonzero(rest))
+        return frozenset(out)
+
     # -- optimization -------------------------------------------------------------------------
     def untied_nodes(self) -> frozenset[int]:
         """Indices of the nodes carrying an end-of-run flag that unties them (:data:`UNTYING_FLAGS`)."""
@@ -617,13 +699,15 @@ class PoseGraph:
         return [gtsam.BetweenFactorPose2(_S(c.submap), _X(c.node), _p2(c.relative_pose), gtsam.noiseModel.Robust.Create(huber, m))
                 for m in models]
 
-    def optimize(self, loosen: frozenset[int] = frozenset(), online: bool = False) -> None:
+    def optimize(self, loosen: frozenset[int] = frozenset(), online: bool = False,
+                 exclude: frozenset[int] = frozenset()) -> None:
         """Build the factor graph from all constraints and optimize it (updates global poses).
 
         Args:
             loosen: nodes whose intra-submap constraints are at least ``pose_graph.untied_intra_sigma_m``
                 loose (none when that is null), and whose closures are isotropic (no weak direction).
             online: an optimization during the run: it stops at ``pose_graph.online_relative_error_tol``.
+            exclude: indices into :attr:`closures` left out of this optimization (:meth:`consensus_outliers`).
         """
         cfg = self.cfg
         pg = cfg.pose_graph
@@ -682,7 +766,9 @@ class PoseGraph:
                 f = gtsam.BetweenFactorPose2(_X(a.index), _X(b.index), _less_yaw(rel, rate, dt_ns), odo)
                 cached = self._odometry_factors[(a.index, b.index)] = (rel, dt_ns, rate, f)
             graph.add(cached[3])
-        for c in self.closures:
+        for ci, c in enumerate(self.closures):
+            if ci in exclude:
+                continue
             # An untied node's closures keep their full pull: its stretch drifted (along the
             # direction its scans left open, mostly), and they are what can bring it back.
             key = (c.node, c.submap, c.node in loosen)

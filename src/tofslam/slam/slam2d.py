@@ -34,6 +34,8 @@ class ClosureRecord:
             weak_sigma_m: its translation sigma along it (``loop_closure.weak_direction_from``; None
             when the closure is isotropic). An untied node's closures were isotropic in the last
             optimization whatever these say.
+        left_out: the consensus of its stretch left it out of the last optimization
+            (``loop_closure.final_consensus_m``).
     """
 
     node: int
@@ -47,6 +49,7 @@ class ClosureRecord:
     accepted: bool
     weak_direction: np.ndarray | None = None
     weak_sigma_m: float | None = None
+    left_out: bool = False
 
 
 @dataclass(frozen=True)
@@ -88,6 +91,7 @@ class Slam2D:
         self._pending_first: int | None = None
         self._last_ref: int | None = None
         self._since_opt = 0
+        self._left_out: frozenset[int] = frozenset()  # closures the last optimization left out
 
     def add_cycle(self, rays: RangeRays) -> Node | None:
         """Add one read-out cycle; returns the node when it completed a scan."""
@@ -150,7 +154,8 @@ class Slam2D:
         # a pose the closures bent into place is the bend's, not its scans').
         untied = self.graph.untied_nodes() if self.cfg.pose_graph.untied_intra_sigma_m is not None else frozenset()
         if added or untied:
-            self.graph.optimize(loosen=untied)
+            self._left_out = self.graph.consensus_outliers(untied)
+            self.graph.optimize(loosen=untied, exclude=self._left_out)
             self.graph.judge_end_of_run(keep=untied)
         poses = np.array([self.graph.node_global[n.index] for n in nodes])
         stamps = np.array([n.stamp_ns for n in nodes], np.int64)
@@ -183,9 +188,9 @@ class Slam2D:
         residuals = g.closure_residuals()
         limit = self.cfg.loop_closure.verified_max_residual_m
         out = []
-        for c, r in zip(g.closures, residuals):
+        for i, (c, r) in enumerate(zip(g.closures, residuals)):
             sm = self.local.submaps[c.submap]
             out.append(ClosureRecord(c.node, c.submap, min(sm.node_ids), max(sm.node_ids), sm.origin_pose.copy(),
                                      np.asarray(c.relative_pose, float).copy(), float(c.score), float(r), bool(r <= limit),
-                                     c.weak_direction, c.weak_sigma_m))
+                                     c.weak_direction, c.weak_sigma_m, i in self._left_out))
         return tuple(out)
