@@ -660,9 +660,12 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         # 355.0 cm, targets 38 -> 40 of 42, thesis-b 0.95 / 0.53 / 0.41 -> 0.27 / 0.43 / 0.43 m; held
         # out, thesis-b seeds 3-5 0.66 / 0.49 / 0.38 -> 0.46 / 0.48 / 0.27 m; thesis-2d-physical seeds
         # 0-2 671.6 -> 666.5 cm, thesis-b 0.68 / 0.58 / 0.57 -> 0.58 / 0.54 / 0.44 m; office-c seeds
-        # 0-4, its 25 multizone runs: 4659.5 -> 4158.6 cm, lost 14 -> 12. At 0.3 m: 350.6 / 666.1 cm, held-out thesis-b
-        # seed 4 0.50 m. Either alone: the consensus at 0.3 m with the 0.5 m intra constraints, thesis-b
-        # 0.81 / 0.59 / 0.40 m; the free stretch without it, lost at seed 0 (1.40 m: a repeated
+        # 0-4, its 25 multizone runs: 4659.5 -> 4158.6 cm, lost 14 -> 12; held out, thesis-2d seeds 3-4
+        # targets 16 / 14 -> 17 / 14 of 17, physical seeds 3-4 863.2 -> 856.0 cm (all tracked), but
+        # warehouse-d seeds 0-2 tracked 3 -> 1 of its 15 multizone runs (14337 -> 14097 cm uncapped;
+        # two runs 1.04 and 1.22 m off at worst before, 1.18 and 1.28 m now). At 0.3 m: 350.6 / 666.1 cm, held-out thesis-b
+        # seed 4 0.50 m. Either alone: the consensus at 0.3 m (a first form: corrections compared at the
+        # map's origin, closures counted) with the 0.5 m intra constraints, thesis-b 0.81 / 0.59 / 0.40 m; the free stretch without it, lost at seed 0 (1.40 m: a repeated
         # corridor's wrong closures pulled it). The consensus unweighted (by count) at 0.5 m: lost at
         # seed 0 (the drifted submap's closures and the wrong ones outnumbered the right). Not for
         # the dense family (office-c's dense row at seed 2 lost: 0.92 -> 1.31 m at worst; each part
