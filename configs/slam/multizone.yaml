@@ -143,6 +143,7 @@ pose_graph:
   heading_drift_min_span_s: 30.0
   heading_drift_from_closures: false
   untied_intra_sigma_m: 100.0
+  untied_matched_intra_sigma_m: 2.0
   max_iterations: 50
   online_relative_error_tol: 0.001
 output:

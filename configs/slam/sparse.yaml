@@ -143,6 +143,7 @@ pose_graph:
   heading_drift_min_span_s: 30.0
   heading_drift_from_closures: true
   untied_intra_sigma_m: 0.5
+  untied_matched_intra_sigma_m: null
   max_iterations: 50
   online_relative_error_tol: 1.0e-05
 output:

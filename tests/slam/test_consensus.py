@@ -155,3 +155,39 @@ def test_the_kept_set_agrees_within_itself_not_only_with_one_closure():
     assert np.flatnonzero(_greedy_clique(agree, among, np.ones(5))).tolist() == [0, 2]
     # Weighed: 0 and 2 weigh nothing, so 4 alone outweighs them and is taken first.
     assert np.flatnonzero(_greedy_clique(agree, among, np.array([0.0, 1, 0, 1, 1]))).tolist() == [4]
+
+
+def _scan_with_hits(n: int):
+    hits = np.zeros((n, 2), np.float32)
+    z2 = np.zeros((0, 2), np.float32)
+    return Scan(0, 0, hits, hits, z2, z2, n, 0, np.zeros(0, int), z2, np.full(n, -1), np.zeros(n, np.int64))
+
+
+def _pulled_stretch(matched: bool) -> np.ndarray:
+    """y of nodes 30-39 (submap 3, all untied) after a closure pulls node 35 0.5 m sideways in the
+    last optimization (and others hold nodes 45-55 in place); their scans hold them (``matched``:
+    40 hits, not degenerate) or not."""
+    cfg = family_defaults("multizone").model_copy(deep=True)
+    cfg.pose_graph.untied_intra_sigma_m = 100.0
+    cfg.pose_graph.untied_matched_intra_sigma_m = 0.05
+    graph = PoseGraph(cfg, np.random.default_rng(0))
+    submaps = [Submap(k, np.array([k * 1.0, 0.0, 0.0]), None, node_ids=list(range(10 * k, 10 * k + 10))) for k in range(6)]
+    for i in range(N):
+        untied = 30 <= i < 40
+        node = Node(i, i * 200_000_000, np.array([0.1 * i, 0.0, 0.0]),
+                    _scan_with_hits(40) if (matched or not untied) else _scan(), 0.8, 0.5, False, np.zeros(2),
+                    ["unverified"] if untied else [], [i // 10], i // 10, True, False)
+        graph.add_node(node, submaps[: i // 10 + 1])
+    _close(graph, 35, 1, (0.0, 0.5))
+    for n in (45, 50, 55):  # the flight after the stretch is held where it is
+        _close(graph, n, 1, (0.0, 0.0))
+    graph.optimize(loosen=graph.untied_nodes())
+    return np.array([graph.node_global[i][1] for i in range(30, 40)])
+
+
+def test_an_untied_stretch_its_scans_hold_moves_with_its_submap_and_one_they_do_not_bends():
+    held, free = _pulled_stretch(True), _pulled_stretch(False)
+    # Held to submap 3, the stretch moves as one block: its ends nearly as far as node 35.
+    assert held.min() > 0.7 * held[5]
+    # Free, it bends where it is pulled: node 35 goes furthest, the ends less than half as far.
+    assert free[5] > 0.4 and max(free[0], free[9]) < 0.45 * free[5]

@@ -566,6 +566,13 @@ class PoseGraphConfig(StrictModel):
                     "loop_closure.final_consensus_m): their intra-submap constraints tie them to submaps that "
                     "their own drifted poses built",
     )
+    untied_matched_intra_sigma_m: float | None = Field(
+        None, gt=0.0,
+        description="the untied nodes whose own scan holds them (not degenerate, at least loop_closure.min_hits "
+                    "hits) get this instead of untied_intra_sigma_m: a well-matched stretch keeps its shape in its "
+                    "submap and moves with it. null = untied_intra_sigma_m. Family defaults: multizone 2 m, "
+                    "dense and sparse null",
+    )
     max_iterations: int = Field(50, ge=1)
     online_relative_error_tol: float = Field(
         1e-3, gt=0.0,
@@ -673,7 +680,19 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         # seeds 0-2 106.4 -> 108.8 cm, worse on three of six; physical 473.3 -> 472.4 cm).
         "loop_closure": {"weak_direction_from": "either", "max_weak_sigma_m": 0.2, "split_yaw": True,
                          "final_consensus_m": 0.5},
-        "pose_graph": {"untied_intra_sigma_m": 100.0},
+        # The untied nodes whose own scan holds them (not degenerate, enough hits to close a loop
+        # with) are held to their submap at 2 m instead (pose_graph.untied_matched_intra_sigma_m): a
+        # well-matched stretch keeps its shape and moves with its submap. thesis-b in still air at
+        # seed 0 circled the open room's pillar on 400-560-hit matches, flagged open_drift, and the
+        # freed stretch bent the wrong way (0.33 m off locally, 0.65 m after the graph). Measured
+        # against 100 m for every untied node (the 14 multizone rows, summed, capped at 3 m):
+        # thesis-2d seeds 0-2 355.0 -> 352.5 cm (targets 40 of 42 either way), thesis-b at worst
+        # 0.27 / 0.43 / 0.43 -> 0.35 / 0.33 / 0.43 m, held-out seeds 3-5 0.46 / 0.48 / 0.27 -> 0.43 /
+        # 0.44 / 0.27 m; held-out thesis-2d seeds 3-4 252.4 -> 251.3 cm; physical seeds 0-2 666.5 ->
+        # 666.2 cm, held-out 3-4 677.4 -> 677.2 cm; office-c the same runs lost; warehouse-d tracked
+        # 1 -> 2 of its 15 multizone runs (8 x 3x3 at seed 0 again, 50.4 cm); but thesis-b in still air
+        # 0.65 / 0.51 / 0.39 -> 0.59 / 0.48 / 0.53 m. At 0.5 m: thesis-b 0.61 m at seed 0.
+        "pose_graph": {"untied_intra_sigma_m": 100.0, "untied_matched_intra_sigma_m": 2.0},
     },
     "dense": {
         # The thesis's dense settings (section 4.2.1.1): z band -0.10..0.50 m, min range 0.4 m;

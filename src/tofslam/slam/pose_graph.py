@@ -735,10 +735,15 @@ class PoseGraph:
                                              gtsam.noiseModel.Isotropic.Sigma(3, 1e-6)))
         s_i = pg.intra_translation_sigma_m
         loose = max(s_i, pg.untied_intra_sigma_m) if pg.untied_intra_sigma_m is not None else None
+        held = loose if pg.untied_matched_intra_sigma_m is None or loose is None else max(s_i, pg.untied_matched_intra_sigma_m)
+        min_hits = cfg.loop_closure.min_hits
         rate = self.heading_drift_rad_s
         for n in nodes:
             if loose is not None and n.index in loosen:
-                factors = self._intra(self._intra_parts(n, loose))
+                # An untied node its own scan holds (not degenerate, enough hits) keeps its stretch's
+                # shape in its submap (pose_graph.untied_matched_intra_sigma_m).
+                matched = not n.degenerate and len(n.scan.hits_xy) >= min_hits
+                factors = self._intra(self._intra_parts(n, held if matched else loose))
             else:
                 # (submaps, parts, drift rate, factors): the parts never change once the node is
                 # made; the factors are rebuilt only when the drift rate taken out changed.
