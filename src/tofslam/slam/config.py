@@ -457,9 +457,10 @@ class LoopClosureConfig(StrictModel):
         description="in the run's last optimization, the untied nodes' closures must agree with each other: each "
                     "implies a correction of the local trajectory (the node's pose the closure gives, composed with "
                     "its local pose's inverse), and closures of nodes in one stretch (chained within "
-                    "final_consensus_window_s) should imply much the same one. Of a stretch's closures (at least 3) "
-                    "the largest set whose corrections lie within this many metres of one closure's is kept and the "
-                    "rest left out, when that set outnumbers every such set among the rest. A stretch back from a "
+                    "final_consensus_window_s) should imply much the same one: two agree when each one's correction "
+                    "puts the other's node within this many metres of where the other puts it. Of a stretch's "
+                    "closures (at least 3) the heaviest set that all agree is kept and the rest left out, when it "
+                    "outweighs the heaviest such set among the rest. A stretch back from a "
                     "drift closes against the map from before it and against its own drifted submap, and a "
                     "repeated structure gives wrong closures that agree with nothing else. Each closure votes with "
                     "the share of its submap's nodes that are not untied: a submap built along the drift holds a "
@@ -670,10 +671,11 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         # 0-4, its 25 multizone runs: 4659.5 -> 4158.6 cm, lost 14 -> 12; held out, thesis-2d seeds 3-4
         # targets 16 / 14 -> 17 / 14 of 17, physical seeds 3-4 863.2 -> 856.0 cm (all tracked), but
         # warehouse-d seeds 0-2 tracked 3 -> 1 of its 15 multizone runs (14337 -> 14097 cm uncapped;
-        # two runs 1.04 and 1.22 m off at worst before, 1.18 and 1.28 m now). At 0.3 m: 350.6 / 666.1 cm, held-out thesis-b
-        # seed 4 0.50 m. Either alone: the consensus at 0.3 m (a first form: corrections compared at the
-        # map's origin, closures counted) with the 0.5 m intra constraints, thesis-b 0.81 / 0.59 / 0.40 m; the free stretch without it, lost at seed 0 (1.40 m: a repeated
-        # corridor's wrong closures pulled it). The consensus unweighted (by count) at 0.5 m: lost at
+        # two runs 1.04 and 1.22 m off at worst before, 1.18 and 1.28 m now). At 0.3 m: 350.6 / 666.1
+        # cm, held-out thesis-b seed 4 0.50 m. Either alone: the consensus at 0.3 m (a first form:
+        # corrections compared at the map's origin, closures counted) with the 0.5 m intra
+        # constraints, thesis-b 0.81 / 0.59 / 0.40 m; the free stretch without it, lost at seed 0
+        # (1.40 m: a repeated corridor's wrong closures pulled it). The consensus unweighted (by count) at 0.5 m: lost at
         # seed 0 (the drifted submap's closures and the wrong ones outnumbered the right). Not for
         # the dense family (office-c's dense row at seed 2 lost: 0.92 -> 1.31 m at worst; each part
         # alone 21.9 / 20.3 cm against 18.0) or the sparse one (thesis-2d's 1x1 and 2x2 rows at
