@@ -152,9 +152,12 @@ class Slam2D:
         added = self.cfg.loop_closure.final_search_flagged and self.graph.search_flagged() > 0
         # The stretches judged untied are loosened for the last optimization (and keep their flags:
         # a pose the closures bent into place is the bend's, not its scans').
-        untied = self.graph.untied_nodes() if self.cfg.pose_graph.untied_intra_sigma_m is not None else frozenset()
-        if added or untied:
-            self._left_out = self.graph.consensus_outliers(untied)
+        # The untied stretches' closures are judged by their consensus whether or not those
+        # stretches are loosened (loop_closure.final_consensus_m).
+        judged = self.graph.untied_nodes()
+        untied = judged if self.cfg.pose_graph.untied_intra_sigma_m is not None else frozenset()
+        self._left_out = self.graph.consensus_outliers(judged)
+        if added or untied or self._left_out:
             self.graph.optimize(loosen=untied, exclude=self._left_out)
             self.graph.judge_end_of_run(keep=untied)
         poses = np.array([self.graph.node_global[n.index] for n in nodes])
