@@ -605,12 +605,13 @@ class PoseGraph:
         lc = self.cfg.loop_closure
         if lc.final_consensus_m is None or not untied:
             return frozenset()
-        stamps = {n.index: n.stamp_ns for n in self._nodes}
-        cand = sorted((i for i, c in enumerate(self.closures) if c.node in untied), key=lambda i: stamps[self.closures[i].node])
+        # Node indices are their positions in the list.
+        cand = sorted((i for i, c in enumerate(self.closures) if c.node in untied),
+                      key=lambda i: self._nodes[self.closures[i].node].stamp_ns)
         groups: list[list[int]] = []
         last_ns = None
         for i in cand:
-            t = stamps[self.closures[i].node]
+            t = self._nodes[self.closures[i].node].stamp_ns
             if last_ns is None or (t - last_ns) * 1e-9 > lc.final_consensus_window_s:
                 groups.append([])
             groups[-1].append(i)
