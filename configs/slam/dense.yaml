@@ -8,6 +8,7 @@ filter:
   cut_at_mode_reach: true
   free_space_reach_m: null
   sigma_fail_hits: true
+  sigma_fail_reach_share: null
   drop_reach_smear_m: null
   min_z_m: -0.1
   max_z_m: 0.5

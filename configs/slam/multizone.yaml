@@ -8,6 +8,7 @@ filter:
   cut_at_mode_reach: true
   free_space_reach_m: 1.0
   sigma_fail_hits: true
+  sigma_fail_reach_share: null
   drop_reach_smear_m: 0.5
   min_z_m: -0.3
   max_z_m: 0.3

@@ -8,6 +8,7 @@ filter:
   cut_at_mode_reach: true
   free_space_reach_m: 1.0
   sigma_fail_hits: true
+  sigma_fail_reach_share: 0.8
   drop_reach_smear_m: null
   min_z_m: -0.3
   max_z_m: 0.3

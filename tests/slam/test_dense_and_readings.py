@@ -5,7 +5,7 @@ import pytest
 
 from tofslam.io.bag import StaticTransform, TofPoints
 from tofslam.slam import run_slam
-from tofslam.slam.readings import estimate_reach, tof_rays
+from tofslam.slam.readings import estimate_reach, sigma_fail_dropped, tof_rays
 from tofslam.slam.synthetic import box_world, loop_path, make_dense_flight, write_recording
 
 
@@ -135,6 +135,27 @@ def test_sigma_fail_readings_with_a_range_are_hits_only_when_asked():
     on, _ = tof_rays(tof, tf, reach, 0.05, sigma_fail_hits=True)
     assert on.is_hit.tolist() == [True, True, False, False]
     np.testing.assert_allclose(on.ends_base[1], [1.5, 0.0, 0.0], atol=1e-6)  # a hit at its reported range
+
+
+def test_sigma_fail_hits_stop_at_a_share_of_the_hit_limit_and_farther_ones_are_dropped():
+    # Along +x: sigma-fail readings at 1.0, 1.9 and 2.4 m, a valid one at 2.4 m and a sigma-fail
+    # one at 3.5 m, beyond the hit limit (3.0 m) where every reading is no target. Share 2/3: 2.0 m.
+    tf = {"tof_00": StaticTransform("base_link", "tof_00", np.zeros(3), np.array([1.0, 0, 0, 0]))}
+    r = np.array([1.0, 1.9, 2.4, 2.4, 3.5], np.float32)
+    pts = np.column_stack([r, np.zeros(5), np.zeros(5)]).astype(np.float32)
+    tof = TofPoints(np.arange(5, dtype=np.int64), np.arange(5, dtype=np.int64), pts, r, np.zeros(5, np.uint16),
+                    np.zeros(5, np.uint8), np.array([1, 1, 1, 0, 1], np.uint8))
+    reach = estimate_reach(tof.ranges_m, tof.status == 0, 0.8, 3.0)
+    rays, _ = tof_rays(tof, tf, reach, 0.05, sigma_fail_hits=True, sigma_fail_share=2.0 / 3.0)
+    # 2.4 m sigma-fail is gone (neither hit nor free space); the valid 2.4 m reading stays a hit.
+    assert rays.stamps_ns.tolist() == [0, 1, 3, 4]
+    assert rays.is_hit.tolist() == [True, True, True, False]
+    np.testing.assert_allclose(rays.ends_base[:3, 0], [1.0, 1.9, 2.4], atol=1e-6)
+    np.testing.assert_allclose(rays.ends_base[3], [0.8, 0.0, 0.0], atol=1e-6)  # beyond the limit: free space
+    assert sigma_fail_dropped(tof, reach, None, 2.0 / 3.0) == 1
+    # A sensor's own (mode) limit scales the cut: at 2.5 m the cut is at 1.67 m, so 1.9 m goes too.
+    assert sigma_fail_dropped(tof, reach, {0: 2.5}, 2.0 / 3.0) == 2
+    assert tof_rays(tof, tf, reach, 0.05, {0: 2.5}, True, 2.0 / 3.0)[0].stamps_ns.tolist() == [0, 3, 4]
 
 
 def test_readings_beyond_a_sensors_mode_reach_are_no_target_for_that_sensor_only():

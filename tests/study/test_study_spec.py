@@ -242,3 +242,17 @@ def test_warehouse_still_air_study_is_warehouse_d_without_wind():
     assert calm.disturbances.wind_std_mps == 0.0 and windy.disturbances.wind_std_mps > 0.0
     assert calm.model_dump(exclude={"disturbances"}) == windy.model_dump(exclude={"disturbances"})
     assert calm.disturbances.model_dump(exclude={"wind_std_mps"}) == windy.disturbances.model_dump(exclude={"wind_std_mps"})
+
+
+def test_office_c_sparse_study_flies_office_c_with_thesis_2d_physicals_sparse_rows():
+    studies = Path(__file__).resolve().parents[2] / "benchmarks" / "studies"
+    sparse, _ = load_study(studies / "office-c-sparse.yaml")
+    office, _ = load_study(studies / "office-c.yaml")
+    ref, _ = load_study("thesis-2d-physical")
+    refs = ref.select(["a-13-2x2-30hz-4m", "a-13-1x1-30hz-4m"])
+    assert [r.name for r in sparse.rows] == ["c-13-2x2-30hz-4m", "c-13-1x1-30hz-4m"]
+    for row, r in zip(sparse.rows, refs):
+        assert row.world == office.rows[0].world
+        assert (row.layout, row.mode, row.cycle_ms, row.max_range_m) == (r.layout, r.mode, r.cycle_ms, r.max_range_m)
+        assert sparse.emulate_config(row).model_dump() == ref.emulate_config(r).model_dump()
+    assert sparse.sim_config(sparse.rows[0].world).model_dump() == office.sim_config(office.rows[0].world).model_dump()

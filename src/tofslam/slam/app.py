@@ -31,7 +31,15 @@ from tofslam.slam.imu import rest_gyro_bias, run_attitude_filter
 from tofslam.slam.ins import STATE_COLUMNS, InertialNavigator, InsNoise
 from tofslam.slam.local_builder import compose, wrap_angle
 from tofslam.sensors.kernels import STATUS_SIGMA_FAIL
-from tofslam.slam.readings import RangeRays, dense_cloud_rays, estimate_reach, iter_cycles, mode_reaches, tof_rays
+from tofslam.slam.readings import (
+    RangeRays,
+    dense_cloud_rays,
+    estimate_reach,
+    iter_cycles,
+    mode_reaches,
+    sigma_fail_dropped,
+    tof_rays,
+)
 from tofslam.slam.slam2d import Slam2D, SlamOutput
 
 Progress = Callable[[float], None]
@@ -308,7 +316,12 @@ def _run_sparse(inp: _Inputs, config, report: InputReport, progress: Progress | 
     if cfg.filter.sigma_fail_hits:
         n_sf = int(np.sum((tof.status == STATUS_SIGMA_FAIL) & np.isfinite(tof.ranges_m)))
         report.lines.append(f"{n_sf} readings of status 1 (sigma fail) with a range are hits (filter.sigma_fail_hits)")
-    rays, missing = tof_rays(tof, tf, reach, cfg.filter.min_range_m, sensor_limits, cfg.filter.sigma_fail_hits)
+        if (share := cfg.filter.sigma_fail_reach_share) is not None:
+            n_far = sigma_fail_dropped(tof, reach, sensor_limits, share)
+            report.lines.append(f"  but {n_far} of them, at or beyond {share:g} of their sensor's hit limit, are dropped "
+                                f"(filter.sigma_fail_reach_share)")
+    rays, missing = tof_rays(tof, tf, reach, cfg.filter.min_range_m, sensor_limits, cfg.filter.sigma_fail_hits,
+                              cfg.filter.sigma_fail_reach_share)
     if missing:
         report.warn(f"no tf_static frame tof_NN for sensors {missing}: their mount point is taken as base_link's origin")
     n_hits = int(rays.is_hit.sum())

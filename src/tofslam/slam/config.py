@@ -56,6 +56,12 @@ class RangeFilterConfig(StrictModel):
                     "cumulated RMS summed over 16 rows, capped at 3 m): seeds 0-2 2192 -> 1116 cm, lost 4 -> 2; held-out "
                     "seeds 3-4 1878 -> 1055 cm, lost 4 -> 1; 13 x 1x1 tracked at 4 of 5 seeds (lost at all 5 before)",
     )
+    sigma_fail_reach_share: float | None = Field(
+        None, gt=0.0, le=1.0,
+        description="sigma-fail hits (sigma_fail_hits) only below this share of their sensor's hit limit (its mode's "
+                    "reach with cut_at_mode_reach, else the recording's); farther sigma-fail readings are dropped, "
+                    "neither hit nor free space. null = up to the limit of valid readings",
+    )
     drop_reach_smear_m: float | None = Field(
         None, gt=0.0,
         description="width of the band below the largest reading checked for a smear toward the reach "
@@ -741,6 +747,17 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         # A dozen readings per cycle: the multizone grid settings measured best (a coarser grid,
         # the thesis's remedy in 4.2.1.4, measured worse here); the minimum hit counts are lower.
         "scan": {"min_hits": 5},
+        # A 1x1 zone blends the returns of the whole 27 deg cone: its sigma-fail readings
+        # (benchmarks/reading_accuracy.py --status 1, thesis-a physical 1x1) are 25-32 % more than
+        # 30 cm off from 2 m on, 15-19 % below. Sigma-fail hits end at 0.8 of the mode's reach
+        # (2.7 m at 1x1, 2.4 m at 2x2). Measured (tofslam study thesis-2d-physical, seeds 0-7,
+        # capped at 3 m): 1x1 655 -> 367 cm summed, lost 1 -> 0 (seed 1 was lost); 2x2 149 -> 187 cm,
+        # worse at every seed, all tracked. office-c with the two rows added (seeds 0-4): 2x2 tracked
+        # 0 -> 2 of 5, 1x1 lost at every seed either way. 0.7: 1x1 lost at seeds 0 and 5; 0.9: 1x1
+        # 180 cm at seeds 0-2 (138 at 0.8). For the multizone family (0.8: 2.0 m) it measured a wash:
+        # thesis-2d-physical's multizone rows 666 -> 604 cm at seeds 0-2 and 677 -> 678 cm at 3-4,
+        # warehouse-d lost 13 -> 10 of 15, office-c lost 12 -> 15 of 25.
+        "filter": {"sigma_fail_reach_share": 0.8},
         # One or four zones per sensor cannot fill a fine grid: 1x1 diverged on 3 and 5 cm cells
         # (2x2 measured 15.7 cm on 5 cm, 22.8 cm on 10 cm; 1x1 58 cm on 10 cm).
         "grid": {"resolution_m": 0.1},

@@ -158,9 +158,29 @@ _CHUNK = 65536
 """Readings converted to rays per pass (bounds the temporaries of :func:`tof_rays`)."""
 
 
+def hit_limits(n_sensors: int, reach: ReachEstimate, sensor_max_hit_m: dict[int, float] | None) -> np.ndarray:
+    """(n_sensors,) range from which each sensor's valid readings count as no target (see :func:`tof_rays`)."""
+    limit_of = np.full(n_sensors, reach.max_hit_range_m)
+    for s, lim in (sensor_max_hit_m or {}).items():
+        if 0 <= s < n_sensors:
+            limit_of[s] = min(float(lim), reach.max_hit_range_m)
+    return limit_of
+
+
+def sigma_fail_dropped(tof, reach: ReachEstimate, sensor_max_hit_m: dict[int, float] | None, share: float) -> int:
+    """How many sigma-fail readings :func:`tof_rays` drops at ``sigma_fail_share`` = ``share``."""
+    sensor = tof.sensor.astype(np.int64)
+    if len(sensor) == 0:
+        return 0
+    limit = hit_limits(int(sensor.max()) + 1, reach, sensor_max_hit_m)[sensor]
+    rng = tof.ranges_m.astype(np.float64)
+    with np.errstate(invalid="ignore"):
+        return int(np.sum((tof.status == STATUS_SIGMA_FAIL) & (rng >= share * limit) & (rng < limit)))
+
+
 def tof_rays(tof, tf_static: dict, reach: ReachEstimate, min_range_m: float,
              sensor_max_hit_m: dict[int, float] | None = None,
-             sigma_fail_hits: bool = False) -> tuple[RangeRays, list[int]]:
+             sigma_fail_hits: bool = False, sigma_fail_share: float | None = None) -> tuple[RangeRays, list[int]]:
     """Rays of every zone reading of a sparse recording.
 
     Args:
@@ -172,6 +192,9 @@ def tof_rays(tof, tf_static: dict, reach: ReachEstimate, min_range_m: float,
             too (the mode's reach, :func:`mode_reaches`); sensors not listed use ``reach`` alone.
         sigma_fail_hits: readings of status 1 (sigma fail) that carry a range are hits like valid
             ones (a VL53L1X reports the range of a zone whose returns spread: their blend).
+        sigma_fail_share: sigma-fail readings at or beyond this share of their sensor's hit limit
+            (its mode's reach, else the recording's) are dropped, neither hit nor free space;
+            None = kept up to the limit valid readings have.
 
     Returns:
         (rays, sensors without a tf_static frame).
@@ -181,12 +204,9 @@ def tof_rays(tof, tf_static: dict, reach: ReachEstimate, min_range_m: float,
     origins_by, axes_by, missing = sensor_mounts(tf_static, sensor)
     n_sensors = int(sensor.max()) + 1 if n else 0
     origin_of = np.zeros((n_sensors, 3))
-    limit_of = np.full(n_sensors, reach.max_hit_range_m)
+    limit_of = hit_limits(n_sensors, reach, sensor_max_hit_m)
     for s, o in origins_by.items():
         origin_of[s] = o
-    for s, lim in (sensor_max_hit_m or {}).items():
-        if 0 <= s < n_sensors:
-            limit_of[s] = min(float(lim), reach.max_hit_range_m)
     key = sensor.astype(np.int64) * 256 + tof.zone.astype(np.int64)
     ukeys, inv = np.unique(key, return_inverse=True)
     # Two passes over chunks of readings: float64 (n, 3) temporaries of a 500k-reading flight
@@ -224,6 +244,11 @@ def tof_rays(tof, tf_static: dict, reach: ReachEstimate, min_range_m: float,
         limit = limit_of[sensor[c]]
         hit = valid & (rng < np.minimum(limit, reach.smear_from_m)) & (rng >= min_range_m)
         keep = hit | ~valid | (rng >= limit)  # a smeared reading is neither hit nor free space
+        if sigma_fail_hits and sigma_fail_share is not None:
+            # Dropped, not free space: the zone did see a target, only not where it says.
+            far_sf = (tof.status[c] == STATUS_SIGMA_FAIL) & (rng >= sigma_fail_share * limit) & (rng < limit)
+            hit &= ~far_sf
+            keep &= ~far_sf
         org = origin_of[sensor[c][keep]]
         ends = np.where(hit[keep, None], tof.points_base[c][keep].astype(np.float64),
                         org + zone_axis[inv[c][keep]] * reach.reach_m)
