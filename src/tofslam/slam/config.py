@@ -778,6 +778,10 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         # 0.015 m 97, 42, 109 cm.
         # degeneracy_from either (the multizone default) measured worse on one to four zones per
         # sensor: 1x1 and 2x2 summed over seeds 0-2, 107 -> 113 cm (thesis-2d), 317 -> 340 cm (physical).
+        # Measured again with the far sigma-fail readings dropped: office-c's 2x2 tracked 2 -> 3 of
+        # 5, thesis-2d 106.4 -> 105.3 and physical 204.4 -> 198.2 cm at seeds 0-2, but held out
+        # thesis-2d 63.4 -> 72.0 cm (1x1 over its target at seed 4), physical 148.2 -> 157.2 cm at
+        # seeds 3-4 and 1x1 lost at seed 5.
         "matcher": {"translation_weight": 2.0, "keep_matched_position": False, "position_sigma_m": 0.002,
                     "degeneracy_from": "gradient"},
         # A dozen readings per cycle make noisy closures, whose yaw turned the graph's heading away
