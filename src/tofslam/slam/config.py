@@ -59,8 +59,8 @@ class RangeFilterConfig(StrictModel):
     sigma_fail_reach_share: float | None = Field(
         None, gt=0.0, le=1.0,
         description="sigma-fail hits (sigma_fail_hits) only below this share of their sensor's hit limit (its mode's "
-                    "reach with cut_at_mode_reach, else the recording's); farther sigma-fail readings are dropped, "
-                    "neither hit nor free space. null = up to the limit of valid readings",
+                    "reach with cut_at_mode_reach, else the recording's; no cut when neither is known); farther sigma-fail "
+                    "readings are dropped, neither hit nor free space. null = up to the limit of valid readings",
     )
     drop_reach_smear_m: float | None = Field(
         None, gt=0.0,

@@ -175,7 +175,8 @@ def sigma_fail_dropped(tof, reach: ReachEstimate, sensor_max_hit_m: dict[int, fl
     limit = hit_limits(int(sensor.max()) + 1, reach, sensor_max_hit_m)[sensor]
     rng = tof.ranges_m.astype(np.float64)
     with np.errstate(invalid="ignore"):
-        return int(np.sum((tof.status == STATUS_SIGMA_FAIL) & (rng >= share * limit) & (rng < limit)))
+        far = (tof.status == STATUS_SIGMA_FAIL) & (rng >= share * limit) & (rng < limit)
+    return int(np.sum(np.all(np.isfinite(tof.points_base[far]), axis=1)))
 
 
 def tof_rays(tof, tf_static: dict, reach: ReachEstimate, min_range_m: float,
@@ -193,8 +194,8 @@ def tof_rays(tof, tf_static: dict, reach: ReachEstimate, min_range_m: float,
         sigma_fail_hits: readings of status 1 (sigma fail) that carry a range are hits like valid
             ones (a VL53L1X reports the range of a zone whose returns spread: their blend).
         sigma_fail_share: sigma-fail readings at or beyond this share of their sensor's hit limit
-            (its mode's reach, else the recording's) are dropped, neither hit nor free space;
-            None = kept up to the limit valid readings have.
+            (its mode's reach, else the recording's; none when neither is known) are dropped,
+            neither hit nor free space; None = kept up to the limit valid readings have.
 
     Returns:
         (rays, sensors without a tf_static frame).
@@ -246,7 +247,7 @@ def tof_rays(tof, tf_static: dict, reach: ReachEstimate, min_range_m: float,
         keep = hit | ~valid | (rng >= limit)  # a smeared reading is neither hit nor free space
         if sigma_fail_hits and sigma_fail_share is not None:
             # Dropped, not free space: the zone did see a target, only not where it says.
-            far_sf = (tof.status[c] == STATUS_SIGMA_FAIL) & (rng >= sigma_fail_share * limit) & (rng < limit)
+            far_sf = valid & (tof.status[c] == STATUS_SIGMA_FAIL) & (rng >= sigma_fail_share * limit) & (rng < limit)
             hit &= ~far_sf
             keep &= ~far_sf
         org = origin_of[sensor[c][keep]]
