@@ -256,3 +256,14 @@ def test_office_c_sparse_study_flies_office_c_with_thesis_2d_physicals_sparse_ro
         assert (row.layout, row.mode, row.cycle_ms, row.max_range_m) == (r.layout, r.mode, r.cycle_ms, r.max_range_m)
         assert sparse.emulate_config(row).model_dump() == ref.emulate_config(r).model_dump()
     assert sparse.sim_config(sparse.rows[0].world).model_dump() == office.sim_config(office.rows[0].world).model_dump()
+
+
+def test_sparse_held_out_study_is_thesis_2d_physical_with_other_sparse_rows():
+    studies = Path(__file__).resolve().parents[2] / "benchmarks" / "studies"
+    held, _ = load_study(studies / "sparse-held-out.yaml")
+    ref, _ = load_study("thesis-2d-physical")
+    assert held.name == "sparse-held-out" and held.emulate == ref.emulate and held.simulation == ref.simulation
+    assert [(r.world, r.layout, r.mode) for r in held.rows] == [
+        ("thesis-a", "ring:10", "2x2-33ms-long"), ("thesis-a", "ring:10", "1x1-33ms-long"),
+        ("thesis-b", "ring:13", "1x1-33ms-long"), ("thesis-b", "ring:13", "2x2-33ms-long")]
+    assert not {r.name for r in held.rows} & {r.name for r in ref.rows}
