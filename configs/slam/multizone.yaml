@@ -117,6 +117,7 @@ loop_closure:
   min_hits: 20
   skip_degenerate: true
   huber_k: 1.0
+  robust_kernel: huber
   translation_sigma_m: 0.05
   weak_direction_from: either
   max_weak_sigma_m: 0.2

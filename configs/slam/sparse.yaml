@@ -117,6 +117,7 @@ loop_closure:
   min_hits: 12
   skip_degenerate: true
   huber_k: 1.0
+  robust_kernel: huber
   translation_sigma_m: 0.05
   weak_direction_from: none
   max_weak_sigma_m: 0.5

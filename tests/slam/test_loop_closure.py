@@ -404,3 +404,37 @@ def test_online_optimizations_stop_early_and_the_final_one_converges(planar_scan
     fresh.optimize()
     assert _end_error_m(graph, truth, n) == pytest.approx(_end_error_m(fresh, truth, n), abs=1e-3)
     assert online_end >= _end_error_m(graph, truth, n) - 1e-6
+
+
+def test_a_far_closures_pull_fades_with_the_cauchy_kernel_and_stays_with_hubers():
+    # Submap fixed at the origin; the node held at 0 by a 0.1 m prior on x (y and yaw fixed); a
+    # closure 1 m off along x at 0.05 m. The optimum balances the prior's x / 0.01 against the
+    # kernel's influence psi(r) / 0.05 at r = (1 - x) / 0.05: Huber at k = 1 (psi = k beyond k)
+    # gives x = 0.01 * 1 / 0.05 = 0.2 m whatever the closure's distance; Cauchy at k = 2 (psi = r /
+    # (1 + (r / k)^2)) gives the fixed point of x = 0.2 psi(r), about 0.04 m.
+    import gtsam
+
+    from tofslam.slam.pose_graph import LoopClosure, _S, _X
+
+    def optimum(kernel, k):
+        cfg = family_defaults("multizone").model_copy(deep=True)
+        cfg.loop_closure.split_yaw = False
+        cfg.loop_closure.robust_kernel = kernel
+        cfg.loop_closure.huber_k = k
+        g = gtsam.NonlinearFactorGraph()
+        g.add(gtsam.PriorFactorPose2(_S(0), gtsam.Pose2(0, 0, 0), gtsam.noiseModel.Isotropic.Sigma(3, 1e-6)))
+        g.add(gtsam.PriorFactorPose2(_X(0), gtsam.Pose2(0, 0, 0), gtsam.noiseModel.Diagonal.Sigmas(np.array([0.1, 1e-6, 1e-6]))))
+        for f in PoseGraph(cfg, np.random.default_rng(0))._closure_factors(LoopClosure(0, 0, np.array([1.0, 0.0, 0.0]), 0.8)):
+            g.add(f)
+        v = gtsam.Values()
+        v.insert(_S(0), gtsam.Pose2(0, 0, 0))
+        v.insert(_X(0), gtsam.Pose2(0, 0, 0))
+        return gtsam.LevenbergMarquardtOptimizer(g, v, gtsam.LevenbergMarquardtParams()).optimize().atPose2(_X(0)).x()
+
+    assert optimum("huber", 1.0) == pytest.approx(0.2, abs=1e-3)
+    x = 0.0
+    for _ in range(100):
+        r = (1.0 - x) / 0.05
+        x = 0.2 * r / (1.0 + (r / 2.0) ** 2)
+    assert x == pytest.approx(0.041, abs=2e-3)
+    assert optimum("cauchy", 2.0) == pytest.approx(x, abs=1e-3)

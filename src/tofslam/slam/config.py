@@ -428,7 +428,15 @@ class LoopClosureConfig(StrictModel):
     branch_and_bound_depth: int = Field(6, ge=1, le=10)
     min_hits: int = Field(20, ge=3, description="nodes with fewer hits are not searched")
     skip_degenerate: bool = Field(True, description="do not search nodes whose scan is degenerate (corridor aliasing)")
-    huber_k: float = Field(1.0, gt=0.0, description="robust kernel threshold in standard deviations")
+    huber_k: float = Field(1.0, gt=0.0, description="robust kernel threshold in standard deviations (robust_kernel's k)")
+    robust_kernel: Literal["huber", "cauchy"] = Field(
+        "huber",
+        description="the closures' robust kernel: huber (weight k / |r| beyond k sigmas: a far closure keeps a linear "
+                    "pull) or cauchy (weight 1 / (1 + (r / k)^2): a far closure's pull fades). Cauchy at k = 2 (the "
+                    "Huber-at-1 weight at 3 sigmas, a tenth of it at 20) measured worse on the multizone rows, "
+                    "cumulated RMS summed: thesis-2d seeds 0-2 352.5 -> 358.4 cm, office-c seeds 0-4 2082.6 -> "
+                    "2152.0 cm, though thesis-2d-physical seeds 0-2 666.2 -> 659.6 cm",
+    )
     translation_sigma_m: float = Field(
         0.05, gt=0.0, description="a closure's translation sigma (along its best-constrained direction with weak_direction_from)")
     weak_direction_from: Literal["none", "gradient", "geometric", "either"] = Field(

@@ -677,7 +677,7 @@ class PoseGraph:
         return [gtsam.BetweenFactorPose2(s_key, x_key, _less_yaw(rel, rate, dt_ns), noise) for s_key, x_key, rel, dt_ns in rels]
 
     def _closure_factors(self, c: LoopClosure, isotropic: bool = False) -> list:
-        """The closure's robust (Huber) between factor, submap to node (``isotropic``: without its
+        """The closure's robust (loop_closure.robust_kernel) between factor, submap to node (``isotropic``: without its
         weak direction); with ``loop_closure.split_yaw`` its translation's and its yaw's."""
         lc = self.cfg.loop_closure
         s, r = lc.translation_sigma_m, math.radians(lc.rotation_sigma_deg)
@@ -696,8 +696,9 @@ class PoseGraph:
             models = [gtsam.noiseModel.Gaussian.Covariance(k) for k in (t_cov, y_cov)]
         else:
             models = [gtsam.noiseModel.Gaussian.Covariance(cov) if shaped else gtsam.noiseModel.Diagonal.Sigmas(np.array([s, s, r]))]
-        huber = gtsam.noiseModel.mEstimator.Huber.Create(lc.huber_k)
-        return [gtsam.BetweenFactorPose2(_S(c.submap), _X(c.node), _p2(c.relative_pose), gtsam.noiseModel.Robust.Create(huber, m))
+        estimator = gtsam.noiseModel.mEstimator
+        kernel = (estimator.Cauchy if lc.robust_kernel == "cauchy" else estimator.Huber).Create(lc.huber_k)
+        return [gtsam.BetweenFactorPose2(_S(c.submap), _X(c.node), _p2(c.relative_pose), gtsam.noiseModel.Robust.Create(kernel, m))
                 for m in models]
 
     def optimize(self, loosen: frozenset[int] = frozenset(), online: bool = False,
