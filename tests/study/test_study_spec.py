@@ -267,3 +267,15 @@ def test_sparse_held_out_study_is_thesis_2d_physical_with_other_sparse_rows():
         ("thesis-a", "ring:10", "2x2-33ms-long"), ("thesis-a", "ring:10", "1x1-33ms-long"),
         ("thesis-b", "ring:13", "1x1-33ms-long"), ("thesis-b", "ring:13", "2x2-33ms-long")]
     assert not {r.name for r in held.rows} & {r.name for r in ref.rows}
+
+
+def test_few_sensors_study_is_thesis_2d_physical_with_four_and_five_sensors():
+    studies = Path(__file__).resolve().parents[2] / "benchmarks" / "studies"
+    few, _ = load_study(studies / "few-sensors.yaml")
+    ref, _ = load_study("thesis-2d-physical")
+    assert few.name == "few-sensors" and few.emulate == ref.emulate and few.simulation == ref.simulation
+    multiranger = Path(few.rows[0].layout)
+    assert multiranger.is_file() and multiranger.name == "multiranger.yaml"
+    assert [(r.world, r.layout, r.mode) for r in few.rows[1:]] == [
+        ("thesis-a", "ring:4", "4x4-33ms-long"), ("thesis-a", "ring:4", "3x3-33ms-long"), ("thesis-a", "ring:5", "3x3-33ms-long")]
+    assert not {r.name for r in few.rows} & {r.name for r in ref.rows}
