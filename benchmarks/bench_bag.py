@@ -15,7 +15,11 @@ import tempfile
 import time
 from pathlib import Path
 
-import numpy as np
+from tofslam.threads import one_blas_thread
+
+one_blas_thread()  # as the tofslam command does, before numpy loads
+
+import numpy as np  # noqa: E402
 
 from tofslam.geometry import Trajectory
 from tofslam.io.bag import (

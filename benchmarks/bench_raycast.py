@@ -16,7 +16,11 @@ import threading
 import time
 from concurrent.futures import ProcessPoolExecutor
 
-import numpy as np
+from tofslam.threads import one_blas_thread
+
+one_blas_thread()  # as the tofslam command does, before numpy loads
+
+import numpy as np  # noqa: E402
 
 from tofslam.world import RayCaster, load_world
 

@@ -54,7 +54,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--duration", type=float, default=144.0, help="synthetic flight duration, s")
     ap.add_argument("--repeat", type=int, default=2, help="timed runs (the first one also compiles numba kernels if not cached); one more traced run measures memory")
     args = ap.parse_args(argv)
+    from tofslam.threads import one_blas_thread
 
+    one_blas_thread()  # as `tofslam slam` does (before numpy loads; the fresh process inherits it)
     from tofslam.slam import run_slam
     from tofslam.slam.app import peak_memory_of
 

@@ -34,7 +34,9 @@ def main(argv: list[str] | None = None) -> int:
     Usage errors (unknown option, missing argument) are reported by typer itself with exit 2.
     """
     from tofslam.errors import TofslamError
+    from tofslam.threads import one_blas_thread
 
+    one_blas_thread()  # before any command imports numpy (see tofslam.threads)
     try:
         app(args=argv, prog_name="tofslam")
     except SystemExit as exc:

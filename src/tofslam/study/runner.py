@@ -47,9 +47,6 @@ STUDY_FILE = "study.yaml"
 #: ``progress(rows_done, rows_total, message)``: called after each simulation and each row.
 ProgressFn = Callable[[int, int, str], None]
 
-_THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
-
-
 # --------------------------------------------------------------------------------------------
 # Results
 # --------------------------------------------------------------------------------------------
@@ -162,8 +159,9 @@ class StudyResult:
 
 def _init_worker() -> None:
     """One BLAS/OpenMP thread per worker: the pool already uses every core (unless the user set it)."""
-    for name in _THREAD_ENV:
-        os.environ.setdefault(name, "1")
+    from tofslam.threads import one_blas_thread
+
+    one_blas_thread()
 
 
 def _error_text(exc: BaseException) -> str:
