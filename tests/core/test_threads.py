@@ -1,3 +1,4 @@
+import os
 import subprocess
 import sys
 
@@ -9,8 +10,6 @@ def test_one_blas_thread_sets_each_count_to_one_and_keeps_the_users(monkeypatch)
         monkeypatch.delenv(name, raising=False)
     monkeypatch.setenv("OPENBLAS_NUM_THREADS", "4")
     one_blas_thread()
-    import os
-
     assert os.environ["OMP_NUM_THREADS"] == "1" and os.environ["MKL_NUM_THREADS"] == "1"
     assert os.environ["OPENBLAS_NUM_THREADS"] == "4"
 

@@ -677,8 +677,9 @@ class PoseGraph:
         return [gtsam.BetweenFactorPose2(s_key, x_key, _less_yaw(rel, rate, dt_ns), noise) for s_key, x_key, rel, dt_ns in rels]
 
     def _closure_factors(self, c: LoopClosure, isotropic: bool = False) -> list:
-        """The closure's robust (loop_closure.robust_kernel) between factor, submap to node (``isotropic``: without its
-        weak direction); with ``loop_closure.split_yaw`` its translation's and its yaw's."""
+        """The closure's robust between factor (``loop_closure.robust_kernel``), submap to node
+        (``isotropic``: without its weak direction); with ``loop_closure.split_yaw`` its
+        translation's and its yaw's."""
         lc = self.cfg.loop_closure
         s, r = lc.translation_sigma_m, math.radians(lc.rotation_sigma_deg)
         shaped = not isotropic and c.weak_direction is not None and c.weak_sigma_m is not None
