@@ -6,8 +6,8 @@ thesis-a pipeline ran its SLAM in 2.35 s against 2.64 s with numpy's default thr
 2-core machine, the dense recording in 22.0 s against 26.5 s. And a threaded BLAS may sum in
 another order for another thread count: with the default, the pipeline's simulated flight (its
 IMU and ground truth) differed in the last bits from the study's flight of the same world and
-seed, whose workers ran one thread, and so did the SLAM run on it; a machine with more cores
-would have differed again.
+seed, whose workers ran one thread, and so did the SLAM run on it; a machine with another core
+count can differ again.
 
 The count must be set before numpy is first imported (OpenBLAS reads it when it loads); a count
 the user set in the environment is kept.
