@@ -167,15 +167,19 @@ def hit_limits(n_sensors: int, reach: ReachEstimate, sensor_max_hit_m: dict[int,
     return limit_of
 
 
+def _far_sigma_fail(status: np.ndarray, rng: np.ndarray, limit: np.ndarray, share: float) -> np.ndarray:
+    """Sigma-fail readings at or beyond ``share`` of their hit limit but below it (the ones dropped)."""
+    return (status == STATUS_SIGMA_FAIL) & (rng >= share * limit) & (rng < limit)
+
+
 def sigma_fail_dropped(tof, reach: ReachEstimate, sensor_max_hit_m: dict[int, float] | None, share: float) -> int:
     """How many sigma-fail readings :func:`tof_rays` drops at ``sigma_fail_share`` = ``share``."""
     sensor = tof.sensor.astype(np.int64)
     if len(sensor) == 0:
         return 0
     limit = hit_limits(int(sensor.max()) + 1, reach, sensor_max_hit_m)[sensor]
-    rng = tof.ranges_m.astype(np.float64)
     with np.errstate(invalid="ignore"):
-        far = (tof.status == STATUS_SIGMA_FAIL) & (rng >= share * limit) & (rng < limit)
+        far = _far_sigma_fail(tof.status, tof.ranges_m.astype(np.float64), limit, share)
     return int(np.sum(np.all(np.isfinite(tof.points_base[far]), axis=1)))
 
 
@@ -247,7 +251,7 @@ def tof_rays(tof, tf_static: dict, reach: ReachEstimate, min_range_m: float,
         keep = hit | ~valid | (rng >= limit)  # a smeared reading is neither hit nor free space
         if sigma_fail_hits and sigma_fail_share is not None:
             # Dropped, not free space: the zone did see a target, only not where it says.
-            far_sf = valid & (tof.status[c] == STATUS_SIGMA_FAIL) & (rng >= sigma_fail_share * limit) & (rng < limit)
+            far_sf = valid & _far_sigma_fail(tof.status[c], rng, limit, sigma_fail_share)
             hit &= ~far_sf
             keep &= ~far_sf
         org = origin_of[sensor[c][keep]]
