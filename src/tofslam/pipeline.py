@@ -111,7 +111,7 @@ def run_pipeline(config: PipelineConfig, out: Path, force: bool = False, progres
         written.append(out / "sparse")
         slam_progress = None if progress is None else (lambda share: progress("slam", share, 1.0))
         slam = run_slam(out / "sparse", config=config.slam or None, out_dir=out / "run", force=force,
-                        progress=slam_progress)
+                        progress=slam_progress, compile_apart=True)
     except BaseException:
         if created_out:
             shutil.rmtree(out, ignore_errors=True)

@@ -37,7 +37,7 @@ def slam(
         task = bar.add_task("slam", total=1.0)
         result = run_slam(recording, config=config, out_dir=out, force=force,
                           progress=lambda f: bar.update(task, completed=f), evaluate_ground_truth=not no_eval,
-                          live=live)
+                          live=live, compile_apart=True)
     o = result.output
     table = Table(title=f"SLAM {result.family} -> {out}")
     table.add_column("figure")

@@ -269,7 +269,14 @@ def _attitude(imu, cfg: SlamConfig, report: InputReport, inp: _Inputs):
                                c.gravity_time_constant_s, c.max_accel_deviation_ratio, c.max_gap_s, bias)
 
 
-def _run_sparse(inp: _Inputs, config, report: InputReport, progress: Progress | None, live=None):
+def _compile_apart(family: str, report: InputReport) -> None:
+    from tofslam.slam.warmup import ensure_compiled
+
+    if ensure_compiled(family):
+        report.lines.append(f"compiled the {family} family's kernels in a child process first (their cache was cold)")
+
+
+def _run_sparse(inp: _Inputs, config, report: InputReport, progress: Progress | None, live=None, compile_apart=False):
     t_read = time.perf_counter()
     tof = inp.tof()
     imu = inp.imu()
@@ -279,6 +286,8 @@ def _run_sparse(inp: _Inputs, config, report: InputReport, progress: Progress | 
         raise SlamError(f"{inp.source}: /tof/points holds no zone readings")
     family = _detect_family_tof(tof)
     cfg = _config_for(config, family)
+    if compile_apart:
+        _compile_apart(cfg.family, report)
     t_start = time.perf_counter()
     t0 = int(min(tof.stamps_ns[0], imu.stamps_ns[0]))
     t_end = int(max(tof.stamps_ns[-1], imu.stamps_ns[-1]))
@@ -351,8 +360,10 @@ def _run_sparse(inp: _Inputs, config, report: InputReport, progress: Progress | 
     return cfg, out, float(span), time.perf_counter() - t_start, read_s
 
 
-def _run_dense(inp: _Inputs, config, report: InputReport, progress: Progress | None, live=None):
+def _run_dense(inp: _Inputs, config, report: InputReport, progress: Progress | None, live=None, compile_apart=False):
     cfg = _config_for(config, "dense")
+    if compile_apart:
+        _compile_apart(cfg.family, report)
     t_read = time.perf_counter()
     imu = inp.imu()
     tf = inp.tf_static()
@@ -524,6 +535,7 @@ def run_slam(
     evaluate_ground_truth: bool = True,
     dim: str = "2d",
     live: str | None = None,
+    compile_apart: bool = False,
 ) -> SlamResult:
     """Run the 2D SLAM on a recording and (if ``out_dir``) write a run folder.
 
@@ -539,6 +551,9 @@ def run_slam(
         dim: "2d" (only 2D is implemented).
         live: stream the run to rerun: ``spawn`` (open the viewer), a ``.rrd`` path to save, or a
             viewer URL (:mod:`tofslam.slam.live`; needs rerun-sdk).
+        compile_apart: when the numba kernels of the run's family are not cached yet, compile
+            them first in a child process (:mod:`tofslam.slam.warmup`), so this process does not
+            carry the compiler's memory (the commands set it; a library call compiles in place).
 
     Raises:
         SlamError: no IMU, no range data, no valid reading; 3D requested.
@@ -568,10 +583,10 @@ def run_slam(
         live_view.start()
     try:
         if inp.has_tof():
-            cfg, out, span, proc_s, read_s = _run_sparse(inp, config, report, progress, live_view)
+            cfg, out, span, proc_s, read_s = _run_sparse(inp, config, report, progress, live_view, compile_apart)
             kind = "sparse (/tof/points)"
         else:
-            cfg, out, span, proc_s, read_s = _run_dense(inp, config, report, progress, live_view)
+            cfg, out, span, proc_s, read_s = _run_dense(inp, config, report, progress, live_view, compile_apart)
             kind = "dense (/lidar/top, /lidar/bottom)"
     except BaseException:
         if live_view is not None:
