@@ -101,6 +101,34 @@ def test_spared_hit_cells_lose_nothing_to_no_target_free_space_before_or_after()
     assert np.isclose(g2.logodds[20, 25], 2 * logit(0.4) + logit(0.7))
 
 
+def test_free_space_held_at_the_clamp_stays_consistent_and_is_undone_whole():
+    start = np.array([[0.05, 0.05]])
+    wall, reach = np.array([[0.55, 0.05]]), np.array([[1.55, 0.05]])
+    lo_min = logit(0.1)
+    g = _grid()
+    # Ten no-target readings: six misses of logit(0.4) reach the clamp, four more are held there.
+    for _ in range(10):
+        g.insert(start, reach, np.array([False]), stop_prob=0.6, spare_hits=True)
+    np.testing.assert_allclose(g.logodds[20, 20:36], lo_min, rtol=1e-6)
+    np.testing.assert_allclose(g.prob[20, 20:36], 0.1, rtol=1e-6)
+    np.testing.assert_allclose(g.match[20, 20:36], 0.5)  # the matcher's floor (the unknown value)
+    assert (g.stamp[20, 20:36] == 9).all()  # the clamped cells carry the last scan's id too
+    # What the carving took is the clamped change (lo_min), not ten misses (-4.05): a first hit
+    # takes all of it back, and the cell holds one hit.
+    np.testing.assert_allclose(g.free_only_sum[20, 25], lo_min, rtol=1e-6)
+    g.insert(start, wall, np.array([True]), stop_prob=0.6, spare_hits=True)
+    np.testing.assert_allclose(g.logodds[20, 25], logit(0.7), rtol=1e-6)
+    np.testing.assert_allclose(g.prob[20, 25], 0.7, rtol=1e-6)
+    # Rays that found a target keep held cells in step as well (no spare_hits: the other branch).
+    g2 = _grid()
+    for _ in range(8):
+        g2.insert(start, wall, np.array([True]), stop_prob=0.6)
+    np.testing.assert_allclose(g2.logodds[20, 20:25], lo_min, rtol=1e-6)
+    np.testing.assert_allclose(g2.prob[20, 20:25], 0.1, rtol=1e-6)
+    assert (g2.stamp[20, 20:26] == 7).all()
+    np.testing.assert_allclose(g2.logodds[20, 25], logit(0.9), rtol=1e-6)  # the hit side's clamp
+
+
 def test_grid_grows_and_keeps_its_content():
     g = _grid(half_size_m=0.5)
     g.insert(np.array([[0.05, 0.05]]), np.array([[0.35, 0.05]]), np.array([True]), stop_prob=0.6)

@@ -46,7 +46,7 @@ def _sigmoid(x: float) -> float:
     return 1.0 / (1.0 + math.exp(-x))
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, inline="always")
 def _apply(logodds, prob, match, known, stamp, r, c, delta, lo_min, lo_max, scan_id, mark, floor):
     """One log-odds update of cell (r, c) unless it was already updated in this scan.
 
@@ -62,6 +62,11 @@ def _apply(logodds, prob, match, known, stamp, r, c, delta, lo_min, lo_max, scan
         v = lo_min
     elif v > lo_max:
         v = lo_max
+    if (v == lo_min or v == lo_max) and old == np.float32(v):
+        # Held at a clamp (most free space, once it is mapped): the cell's log-odds, probability
+        # and match value already are what this update would write, so skip the sigmoid and the
+        # stores (its first clamped update wrote them from this same v).
+        return v - old
     logodds[r, c] = v
     p = _sigmoid(v)
     prob[r, c] = p
@@ -117,6 +122,7 @@ def insert_rays(
         _apply(logodds, prob, match, known, stamp, r, c, hit_delta, lo_min, lo_max, scan_id, True, match_floor)
     # Misses along each ray (Amanatides-Woo traversal), excluding the hit cell itself.
     miss_id = scan_id  # hit cells carry scan_id; misses use the same id so each cell is updated once
+    lo_min32 = np.float32(lo_min)  # the log-odds a cell held at the lower clamp stores
     for i in range(n):
         x0 = (starts_xy[i, 0] - origin_x) / res
         y0 = (starts_xy[i, 1] - origin_y) / res
@@ -151,14 +157,25 @@ def insert_rays(
             if 0 <= r < h and 0 <= c < w:
                 if free_only and prob[r, c] > stop_prob and known[r, c] == 1:
                     break
+                # The two commonest cases, a cell this scan already updated and one held at the lower
+                # clamp (mapped free space), are decided here: as calls of _apply they cost the
+                # arrays' reference counts, 61 ns a cell against 3 ns for the walk (dense rows).
                 if free_only and spare_hits:
                     if ever_hit[r, c] == 1:
                         break
-                    free_only_sum[r, c] += _apply(logodds, prob, match, known, stamp, r, c, miss_delta, lo_min,
-                                                  lo_max, miss_id, True, match_floor)
-                else:
-                    _apply(logodds, prob, match, known, stamp, r, c, miss_delta, lo_min, lo_max, miss_id, True,
-                           match_floor)
+                    if stamp[r, c] != miss_id:
+                        if logodds[r, c] == lo_min32:
+                            stamp[r, c] = miss_id
+                            free_only_sum[r, c] += lo_min - logodds[r, c]  # what _apply returns there
+                        else:
+                            free_only_sum[r, c] += _apply(logodds, prob, match, known, stamp, r, c, miss_delta,
+                                                          lo_min, lo_max, miss_id, True, match_floor)
+                elif stamp[r, c] != miss_id:
+                    if logodds[r, c] == lo_min32:
+                        stamp[r, c] = miss_id
+                    else:
+                        _apply(logodds, prob, match, known, stamp, r, c, miss_delta, lo_min, lo_max, miss_id, True,
+                               match_floor)
             if at_end:
                 break
             if t_max_x < t_max_y:
