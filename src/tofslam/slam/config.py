@@ -720,7 +720,16 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         "scan": {"min_readings": 100, "min_duration_s": 0.03, "max_duration_s": 0.1, "min_hits": 20},
         "surfaces": {"enabled": False},
         "grid": {"resolution_m": 0.05},
-        "submaps": {"num_scans": 90},
+        # Submaps of 40 inserted sweeps, as the other families (90 before, never measured): a
+        # submap's yaw walks with the navigator's heading while it is built, and a smaller one
+        # carries less of that walk into the map and gives the graph more, shorter pieces to turn
+        # back. Measured on the dense rows (tofslam study, cumulated RMS; the worst error): thesis-2d
+        # seeds 0-2 5.54 / 5.39 / 8.65 -> 4.73 / 3.36 / 4.52 cm (target 6.4, met at seed 2 now),
+        # held-out seeds 3-4 4.98 / 7.78 -> 4.05 / 4.54 cm; thesis-2d-physical seeds 0-2 22.7 ->
+        # 16.1 cm summed, held-out 3-4 8.30 / 36.05 -> 5.95 / 13.17 cm; office-c seeds 0-4 60.5 ->
+        # 49.6 cm summed (6.9 / 22.4 / 18.0 / 6.5 / 6.7 -> 9.4 / 13.6 / 10.1 / 11.0 / 5.5), at
+        # worst 0.92 -> 0.25 m. 60: 14.2 / 16.3 / 55.1 cm (office-c 0.76 m at worst), 150: 20.9 /
+        # 30.5 / 104.5 cm.
         # A LIDAR sweep sees the whole horizon, so few of its points sit past a wall's observed end;
         # the gradient of unknown cells next to voxelised walls helps it (thesis-a dense row: 8.1 cm
         # with matcher.skip_unknown, 6.4 cm without).
