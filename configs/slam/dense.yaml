@@ -75,7 +75,7 @@ grid:
   free_ray_stop_probability: 0.6
   no_target_spares_hits: true
 submaps:
-  num_scans: 40
+  num_scans: 60
 matcher:
   occupied_space_weight: 1.0
   translation_weight: 1.0

@@ -720,16 +720,21 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         "scan": {"min_readings": 100, "min_duration_s": 0.03, "max_duration_s": 0.1, "min_hits": 20},
         "surfaces": {"enabled": False},
         "grid": {"resolution_m": 0.05},
-        # Submaps of 40 inserted sweeps, as the other families (90 before, never measured): a
-        # submap's yaw walks with the navigator's heading while it is built, and a smaller one
-        # carries less of that walk into the map and gives the graph more, shorter pieces to turn
-        # back. Measured on the dense rows (tofslam study, cumulated RMS; the worst error): thesis-2d
-        # seeds 0-2 5.54 / 5.39 / 8.65 -> 4.73 / 3.36 / 4.52 cm (target 6.4, met at seed 2 now),
-        # held-out seeds 3-4 4.98 / 7.78 -> 4.05 / 4.54 cm; thesis-2d-physical seeds 0-2 22.7 ->
-        # 16.1 cm summed, held-out 3-4 8.30 / 36.05 -> 5.95 / 13.17 cm; office-c seeds 0-4 60.5 ->
-        # 49.6 cm summed (6.9 / 22.4 / 18.0 / 6.5 / 6.7 -> 9.4 / 13.6 / 10.1 / 11.0 / 5.5), at
-        # worst 0.92 -> 0.25 m. 60: 14.2 / 16.3 / 55.1 cm (office-c 0.76 m at worst), 150: 20.9 /
+        # Submaps of 60 inserted sweeps (90 before, never measured): a submap's yaw walks with the
+        # navigator's heading while it is built, and a smaller one carries less of that walk into
+        # the map and gives the pose graph more, shorter pieces to turn back; along an aisle,
+        # though, a small one holds nothing that fixes the aisle's length. Measured on the dense
+        # rows (tofslam study, cumulated RMS; the worst error), 90 -> 60: thesis-2d seeds 0-2 5.54 /
+        # 5.39 / 8.65 -> 4.91 / 3.54 / 5.77 cm (target 6.4, met at seed 2 now), held-out seeds 3-4
+        # 4.98 / 7.78 -> 5.05 / 5.38 cm (met at 4 now); thesis-2d-physical seeds 0-2 22.7 -> 16.3 cm
+        # summed, held-out 3-4 8.30 / 36.05 -> 7.41 / 22.60 cm; office-c seeds 0-4 60.5 -> 55.1 cm
+        # summed (6.9 / 22.4 / 18.0 / 6.5 / 6.7 -> 7.7 / 11.9 / 7.1 / 18.7 / 9.7; at worst 0.92 m at
+        # seed 2 -> 0.57 and 0.76 m at seeds 1 and 3); warehouse-d seeds 0-2 78.2 / 158.4 (lost) /
+        # 45.2 -> 50.3 / 235.2 (lost) / 34.2 cm. At 40 (the other families' value): thesis-2d 12.6,
+        # physical 16.1 (held out 8.6 and 19.1), office-c 49.6 cm (0.25 m at worst), but warehouse-d
+        # lost at every seed (200.0 / 180.7 / 196.6 cm); 30: 10.6 / 10.5 / 61.2 cm; 150: 20.9 /
         # 30.5 / 104.5 cm.
+        "submaps": {"num_scans": 60},
         # A LIDAR sweep sees the whole horizon, so few of its points sit past a wall's observed end;
         # the gradient of unknown cells next to voxelised walls helps it (thesis-a dense row: 8.1 cm
         # with matcher.skip_unknown, 6.4 cm without).

@@ -91,7 +91,7 @@ def warm_flight(family: str):
     if family == "sparse":
         return synthetic_loop_flight(WARM_FLIGHT_S, n_sensors=13, zones_per_side=2, cycle_s=1.0 / 30.0, reach_m=4.0)
     if family == "dense":
-        # Three laps, so its submaps (40 inserted sweeps) finish; a coarse ray pattern, so the
+        # Three laps, so its submaps (60 inserted sweeps) finish; a coarse ray pattern, so the
         # flight stays small (the kernels do not depend on the ray count).
         t, xyz, yaw = loop_path(WARM_FLIGHT_S, 100.0, laps=3.0)
         return make_dense_flight(box_world(), t, xyz, yaw, rings=16, azimuths=64)
