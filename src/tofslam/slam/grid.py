@@ -62,11 +62,6 @@ def _apply(logodds, prob, match, known, stamp, r, c, delta, lo_min, lo_max, scan
         v = lo_min
     elif v > lo_max:
         v = lo_max
-    if (v == lo_min or v == lo_max) and old == np.float32(v):
-        # Held at a clamp (most free space, once it is mapped): the cell's log-odds, probability
-        # and match value already are what this update would write, so skip the sigmoid and the
-        # stores (its first clamped update wrote them from this same v).
-        return v - old
     logodds[r, c] = v
     p = _sigmoid(v)
     prob[r, c] = p

@@ -25,6 +25,8 @@ import multiprocessing
 import os
 from pathlib import Path
 
+from tofslam.slam.config import FAMILY_OVERRIDES
+
 # The modules whose kernels a SLAM run calls (the sensor emulation's and the simulator's are
 # compiled by those stages).
 SLAM_KERNEL_MODULES = (
@@ -35,7 +37,7 @@ SLAM_KERNEL_MODULES = (
     "tofslam.slam.branch_and_bound",
     "tofslam.slam.pose_graph",
 )
-FAMILIES = ("multizone", "sparse", "dense")
+FAMILIES = tuple(FAMILY_OVERRIDES)  # the sensor-mode families, each with its warm flight below
 WARM_FLIGHT_S = 30.0  # long enough to finish submaps and close loops, so those kernels compile too
 # Every scan starts with the correlative search and every node is searched against the finished
 # submaps, so the kernels a clean synthetic flight would not need compile too.
