@@ -183,6 +183,7 @@ def test_mode_reaches_come_from_each_sensors_mode():
     assert sorted(reaches) == [0, 1, 2, 3]
     # The thesis measured 3x3 zones at 33 ms (long preset) reliable to 2.5 m (section 4.1.2).
     assert list(reaches.values()) == pytest.approx([2.5] * 4)
+    assert list(mode_reaches(layout, 0.93).values()) == pytest.approx([2.325] * 4)
     assert mode_reaches(load_layout("ring:4", "1x1-33ms-long"))[0] > 3.0
 
 

@@ -262,9 +262,11 @@ def test_layout_beside_the_recording_sets_the_mode_reach_cut(flight, tmp_path):
 
     cut = run_slam(rec, out_dir=tmp_path / "run", evaluate_ground_truth=False)
     log = (tmp_path / "run" / "log.txt").read_text()
-    assert "valid readings at or beyond the mode's reach (2.50 m, layout.yaml) count as no target" in log
-    # The cut reaches the scans: no hit at 2.5 m or more (the flight's sensors range to 2.75 m).
-    assert longest_hit(cut) < 2.5 < longest_hit(run_slam(flight))
+    assert "valid readings at or beyond 0.93 of the mode's reach (2.33 m, layout.yaml) count as no target" in log
+    # The cut reaches the scans: no hit at 0.93 x 2.5 m or more (the flight's sensors range to 2.75 m),
+    # and with the whole reach the hits go past that, up to 2.5 m.
+    whole = run_slam(rec, config={"filter": {"mode_reach_hit_share": 1.0}}, evaluate_ground_truth=False)
+    assert longest_hit(cut) < 2.325 < longest_hit(whole) < 2.5 < longest_hit(run_slam(flight))
     # The thesis reading model is exact up to its max range: with its emulation settings beside
     # the recording nothing is cut; another stage's config.yaml changes nothing.
     (rec / "config.yaml").write_text("layout: ring:8\nmodel: thesis\nmax_range_m: 2.75\n")

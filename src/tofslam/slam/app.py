@@ -317,9 +317,11 @@ def _run_sparse(inp: _Inputs, config, report: InputReport, progress: Progress | 
             report.lines.append("readings emulated with the thesis model (config.yaml beside the recording): exact up to "
                                 "their max range, so readings beyond the mode's reach are kept as hits")
         elif (layout := inp.layout(report)) is not None:
-            sensor_limits = mode_reaches(layout)
+            share = cfg.filter.mode_reach_hit_share
+            sensor_limits = mode_reaches(layout, share)
             text = ", ".join(f"{v:.2f} m" for v in sorted(set(sensor_limits.values())))
-            report.lines.append(f"valid readings at or beyond the mode's reach ({text}, layout.yaml) count as no target")
+            report.lines.append(f"valid readings at or beyond {share:g} of the mode's reach ({text}, layout.yaml) count "
+                                f"as no target")
         else:
             report.lines.append("no usable layout.yaml beside the recording: readings beyond the modes' reach are kept as hits")
     if cfg.filter.sigma_fail_hits:

@@ -39,6 +39,19 @@ class RangeFilterConfig(StrictModel):
                     "Measured on thesis-2d-physical: 9 -> 13 of 17 rows tracked. Not applied to recordings emulated with the "
                     "thesis reading model (its config.yaml beside them), which is exact up to its max range",
     )
+    mode_reach_hit_share: float = Field(
+        0.93, gt=0.0, le=1.0,
+        description="with cut_at_mode_reach, valid readings count as hits only below this share of their mode's reach, "
+                    "and as no target from there on. The reach is where the compression starts for a target facing the "
+                    "zone; an oblique wall returns less signal (cos of its incidence) and is compressed from "
+                    "reach * sqrt(cos) on: 0.93 of the reach at 30 deg. Raycast from the ground truth (thesis-2d-physical, 8 x 3x3 220 ms, seed "
+                    "0, mode reach 2.5 m), readings reported at 2.25-2.4 m were 2.8 cm short on average in thesis-b and "
+                    "3.5 cm in thesis-a, at 2.4-2.5 m 8.5 and 7.0 cm, against 0.5 and 1.3 cm at 2.0-2.25 m. Measured (multizone and sparse rows, cumulated RMS summed, capped "
+                    "at 3 m): thesis-2d-physical seeds 0-2 870.6 -> 859.4 cm, thesis-b at worst 0.58 / 0.54 / 0.44 -> "
+                    "0.28 / 0.27 / 0.39 m; office-c seeds 0-4 2082.6 -> 1879.2 cm, runs lost 12 -> 11 of 25; 0.90 and "
+                    "0.85 lost thesis-b at seed 0, 0.96 gave 841.3 and 2059.5 cm. Held out: physical seeds 3-4 825.4 -> "
+                    "786.1 cm; warehouse-d seeds 0-2 3211.5 -> 2670.8 cm (13 of 15 lost either way)",
+    )
     free_space_reach_m: float | None = Field(
         1.0, gt=0.0,
         description="length of the free-space ray of a no-target reading; null = the reach found in the recording. A "

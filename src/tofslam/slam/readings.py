@@ -268,15 +268,19 @@ def tof_rays(tof, tf_static: dict, reach: ReachEstimate, min_range_m: float,
     return rays, missing
 
 
-def mode_reaches(layout) -> dict[int, float]:
-    """Sensor index -> its operating mode's reach (:meth:`OperatingMode.figures`), metres.
+def mode_reaches(layout, share: float = 1.0) -> dict[int, float]:
+    """Sensor index -> ``share`` of its operating mode's reach (:meth:`OperatingMode.figures`), metres.
 
     Beyond the reach a VL53L1X still reports valid ranges, but compressed toward it as the signal
     fades: thesis sections 4.1.2 and 4.2.4 measured 2.75 m at a true 3 m for 4x4 and 3x3 zones,
     and the physical reading model reproduces it (about -15 cm at a true 2.5-3 m for 3x3, long
     preset). Such hits shift whole walls toward the drone, so the SLAM counts them as no target.
+
+    The reach holds for a target facing the zone. An oblique wall returns less signal, about the
+    cos of its incidence, so its readings are compressed from ``reach * sqrt(cos)`` on: the
+    SLAM's hits stop at a ``share`` of the reach (``filter.mode_reach_hit_share``).
     """
-    return {int(s.index): float(s.mode.figures().reach_m) for s in layout.sensors}
+    return {int(s.index): float(share) * float(s.mode.figures().reach_m) for s in layout.sensors}
 
 
 def dense_cloud_rays(cloud, T_base_lidar: np.ndarray, tilt: np.ndarray, min_z_m: float, max_z_m: float,
