@@ -2,13 +2,17 @@
 
 Usage:
     python benchmarks/reading_accuracy.py RECORDING [RECORDING ...] [--world FILE] [--bands 0,1,2,3,4,6] [--status 1]
+        [--by reported]
 
 RECORDING is a sparse recording folder (an emulation's output, or a study's sparse/ROW) with ground
 truth. Every valid reading (status 0) is put where the SLAM puts it: on its zone axis at the reported
 range, seen from the sensor's mount at the drone's true pose at the reading's time. The same ray is
 cast into the world mesh (``--world``, by default the ``world.ply`` the emulation wrote beside the
 recording), and the table gives, per band of the true (cast) range, the reported minus the true
-range: median, 10th and 90th percentile, and the share more than 10 cm off. This shows what the
+range: median, 10th and 90th percentile, mean (each error clipped to +-1 m) and the share more than
+10 cm off. ``--by reported`` bands the readings by their reported range instead: what the SLAM
+sees, where a reading compressed from beyond the reach lands among true ones
+(``filter.mode_reach_hit_share``). This shows what the
 reading model does to the geometry the SLAM sees: the thesis model's cone averages (mixed walls and
 corners, means moved to the max distance) against the physical model's signal-weighted blend, its
 noise and its compression beyond the mode's reach. ``--status 1`` measures the sigma-fail readings
@@ -72,7 +76,9 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("recordings", nargs="+", type=Path)
     ap.add_argument("--world", type=Path, default=None, help="world mesh or description (default: RECORDING/world.ply)")
-    ap.add_argument("--bands", default="0,1,2,3,4,6", help="edges of the true-range bands, metres")
+    ap.add_argument("--bands", default="0,1,2,3,4,6", help="edges of the range bands, metres")
+    ap.add_argument("--by", choices=("true", "reported"), default="true",
+                    help="band the readings by their true (cast) range (default) or by their reported one")
     ap.add_argument("--status", type=int, default=0,
                     help="readings of this status: 0 valid (default), 1 sigma fail (the physical model keeps their range)")
     args = ap.parse_args(argv)
@@ -86,7 +92,8 @@ def main(argv: list[str] | None = None) -> int:
         return 2
     from tofslam.errors import TofslamError
 
-    print(f"{'recording / true range':34s} {'readings':>8s} {'median':>8s} {'p10':>8s} {'p90':>8s} {'>10 cm':>7s}  (reported - true, cm)")
+    print(f"{'recording / ' + args.by + ' range':34s} {'readings':>8s} {'median':>8s} {'p10':>8s} {'p90':>8s} {'mean':>8s} "
+          f"{'>10 cm':>7s}  (reported - true, cm)")
     for rec in args.recordings:
         try:
             reported, cast = reading_errors(rec, args.world, args.status)
@@ -96,14 +103,15 @@ def main(argv: list[str] | None = None) -> int:
         ok = np.isfinite(cast)
         what = "valid readings" if args.status == 0 else "sigma-fail readings with a range"
         print(f"{rec.name:34s} {len(cast):8d} {what}, {100.0 * (1 - ok.mean()):.1f} % with no surface on the axis")
+        band_of = cast if args.by == "true" else reported
         for lo, hi in pairwise(edges):
-            m = ok & (cast >= lo) & (cast < hi)
+            m = ok & (band_of >= lo) & (band_of < hi)
             if not m.any():
                 continue
             err = (reported[m] - cast[m]) * 100.0
             p10, med, p90 = np.percentile(err, [10, 50, 90])
             print(f"  {lo:g}-{hi:g} m{'':{28 - len(f'{lo:g}-{hi:g} m')}s} {int(m.sum()):8d} {med:8.1f} {p10:8.1f} {p90:8.1f} "
-                  f"{100.0 * np.mean(np.abs(err) > 10.0):6.1f} %")
+                  f"{np.mean(np.clip(err, -100.0, 100.0)):8.1f} {100.0 * np.mean(np.abs(err) > 10.0):6.1f} %")
     return 0
 
 

@@ -324,7 +324,8 @@ def _reading_accuracy():
     return mod
 
 
-def test_sigma_fail_readings_keep_their_range_and_the_accuracy_benchmark_measures_them(dense: Path, tmp_path: Path) -> None:
+def test_sigma_fail_readings_keep_their_range_and_the_accuracy_benchmark_measures_them(dense: Path, tmp_path: Path,
+                                                                                      capsys) -> None:
     # 1x1 zones (27 deg cones) in a 4 x 6 m box: zones across a corner or an oblique wall fail
     # the sigma check, and like the sensor still report the blend of their returns.
     out = tmp_path / "sparse"
@@ -342,3 +343,13 @@ def test_sigma_fail_readings_keep_their_range_and_the_accuracy_benchmark_measure
     np.testing.assert_allclose(np.sort(reported1), np.sort(tp.ranges_m[sigma_fail]), atol=1e-4)
     with pytest.raises(ValueError, match="status 2"):
         bench.reading_errors(out, None, 2)
+    # The table bands the readings by their true range, or with --by reported by the reported one.
+    for by, band_of in (("true", cast), ("reported", reported)):
+        capsys.readouterr()
+        assert bench.main([str(out), "--bands", "0,1,2,3,4", "--by", by]) == 0
+        rows = [line.split() for line in capsys.readouterr().out.splitlines() if line.startswith("  ")]
+        counts = {r[0]: int(r[2]) for r in rows}
+        hist, _ = np.histogram(band_of[ok], [0, 1, 2, 3, 4])
+        assert counts == {f"{lo}-{lo + 1}": int(h) for lo, h in enumerate(hist) if h}
+    # (the two bandings differ here: some readings land in another band than their surface)
+    assert not np.array_equal(np.histogram(cast[ok], [0, 1, 2, 3, 4])[0], np.histogram(reported[ok], [0, 1, 2, 3, 4])[0])
