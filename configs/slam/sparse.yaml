@@ -6,7 +6,7 @@ filter:
   min_range_m: 0.05
   max_hit_range_m: null
   cut_at_mode_reach: true
-  mode_reach_hit_share: 0.93
+  mode_reach_hit_share: 1.0
   free_space_reach_m: 1.0
   sigma_fail_hits: true
   sigma_fail_reach_share: 0.8

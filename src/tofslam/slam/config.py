@@ -793,7 +793,12 @@ FAMILY_OVERRIDES: dict[str, dict[str, Any]] = {
         # 180 cm at seeds 0-2 (138 at 0.8). For the multizone family (0.8: 2.0 m) it measured a wash:
         # thesis-2d-physical's multizone rows 666 -> 604 cm at seeds 0-2 and 677 -> 678 cm at 3-4,
         # warehouse-d lost 13 -> 10 of 15, office-c lost 12 -> 15 of 25.
-        "filter": {"sigma_fail_reach_share": 0.8},
+        # Hits to the whole mode reach (filter.mode_reach_hit_share 1.0): 0.93 (the multizone default)
+        # measured worse here, with a 2x2 reach of 3.0 m and 1x1 of 3.36 m. The 1x1 and 2x2 rows
+        # summed (cumulated RMS, capped at 3 m): thesis-2d-physical seeds 0-2 204.4 -> 211.9 cm,
+        # held-out 3-4 148.2 -> 142.4 cm; office-c-sparse seeds 0-4 2035.0 -> 1777.5 cm but 2x2
+        # tracked 2 -> 0 of 5; sparse-held-out seeds 0-2 997.7 -> 1310.1 cm, lost 6 -> 7 of 12.
+        "filter": {"sigma_fail_reach_share": 0.8, "mode_reach_hit_share": 1.0},
         # One or four zones per sensor cannot fill a fine grid: 1x1 diverged on 3 and 5 cm cells
         # (2x2 measured 15.7 cm on 5 cm, 22.8 cm on 10 cm; 1x1 58 cm on 10 cm).
         "grid": {"resolution_m": 0.1},
