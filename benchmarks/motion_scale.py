@@ -11,6 +11,12 @@ of the estimated motion (1 = to scale; 0.98 = every metre flown is estimated 2 c
 displacement's length does not depend on the map frame's heading, so no alignment is needed. A
 scale off 1 shows as error growing with the distance flown, which loop closures then have to
 pull back.
+
+Where the evaluation wrote trajectory_compensated.tum (the estimate in the truth's frame), the
+whole final trajectory is also fitted to the truth by a scale per map axis, a turn and a shift
+(linear least squares, positions taken from the start): a map shrunk along y shows as a y scale
+under 1, however well its motion matches over 5 s, and the RMS left after the fit says how much of
+the error the fit explains.
 """
 
 from __future__ import annotations
@@ -37,6 +43,29 @@ def window_sums(est: Trajectory, gt: Trajectory, window_s: float) -> tuple[float
     d_est = np.hypot(*(est.positions_xyz[b, :2] - est.positions_xyz[a, :2]).T)
     moved = d_true > 0.5
     return float(d_est[moved].sum()), float(d_true[moved].sum())
+
+
+def map_fit(est_xy: np.ndarray, gt_xy: np.ndarray) -> tuple[float, float, float, float, float]:
+    """Fit est - gt = diag(sx - 1, sy - 1) p + turn x p + shift, p = gt - gt[0] (small turn).
+
+    Returns:
+        (sx, sy, turn in degrees, RMS error before, RMS left after the fit), distances in metres.
+    """
+    p = gt_xy - gt_xy[0]
+    e = est_xy - gt_xy
+    n = len(p)
+    A = np.zeros((2 * n, 5))
+    A[0::2, 0] = p[:, 0]
+    A[1::2, 1] = p[:, 1]
+    A[0::2, 2] = -p[:, 1]
+    A[1::2, 2] = p[:, 0]
+    A[0::2, 3] = 1.0
+    A[1::2, 4] = 1.0
+    y = e.reshape(-1)
+    c = np.linalg.lstsq(A, y, rcond=None)[0]
+    left = (y - A @ c).reshape(-1, 2)
+    rms = lambda v: float(np.sqrt(np.mean(np.sum(v**2, axis=1))))  # noqa: E731
+    return 1.0 + float(c[0]), 1.0 + float(c[1]), float(np.degrees(c[2])), rms(e), rms(left)
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -66,7 +95,12 @@ def main(argv: list[str] | None = None) -> int:
         if s_true == 0:
             print(f"{run.name:34s} skipped: the truth never moved 0.5 m in {args.window_s:g} s")
             continue
-        print(f"{run.name:34s} motion scale {s_est / s_true:.4f}  ({s_true:.0f} m of windows)")
+        fit = ""
+        comp = run / "trajectory_compensated.tum"
+        if comp.is_file() and len(c := read_tum(comp)) == len(gt):
+            sx, sy, turn, before, after = map_fit(c.positions_xyz[:, :2], gt.positions_xyz[:, :2])
+            fit = f"; map fit: x {sx:.4f}, y {sy:.4f}, turn {turn:+.2f} deg, RMS {100 * before:.1f} -> {100 * after:.1f} cm"
+        print(f"{run.name:34s} motion scale {s_est / s_true:.4f}  ({s_true:.0f} m of windows){fit}")
         scales.append(s_est / s_true)
     if not scales:
         print("error: no evaluated run found", file=sys.stderr)
