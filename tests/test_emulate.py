@@ -314,18 +314,8 @@ def test_emulate_config_checks_gazebo_keys() -> None:
         validate_model(EmulateConfig, {"gazebo": {"bogus_key": 1}}, "cfg")
 
 
-def _reading_accuracy():
-    import importlib.util
-
-    path = Path(__file__).resolve().parents[1] / "benchmarks" / "reading_accuracy.py"
-    spec = importlib.util.spec_from_file_location("reading_accuracy_benchmark", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
 def test_sigma_fail_readings_keep_their_range_and_the_accuracy_benchmark_measures_them(dense: Path, tmp_path: Path,
-                                                                                      capsys) -> None:
+                                                                                      capsys, bench_script) -> None:
     # 1x1 zones (27 deg cones) in a 4 x 6 m box: zones across a corner or an oblique wall fail
     # the sigma check, and like the sensor still report the blend of their returns.
     out = tmp_path / "sparse"
@@ -333,7 +323,7 @@ def test_sigma_fail_readings_keep_their_range_and_the_accuracy_benchmark_measure
     tp = open_recording(out).tof_points()
     sigma_fail = tp.status == 1
     assert sigma_fail.sum() > 10 and np.all(np.isfinite(tp.ranges_m[sigma_fail]))
-    bench = _reading_accuracy()
+    bench = bench_script("reading_accuracy")
     reported, cast = bench.reading_errors(out, None, 0)
     assert len(reported) == int(np.sum(tp.status == 0))
     ok = np.isfinite(cast)

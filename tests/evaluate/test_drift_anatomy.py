@@ -101,14 +101,8 @@ def test_bad_input_names_the_file(tmp_path):
         drift_anatomy(run)
 
 
-def test_the_benchmark_prints_the_stretch_and_draws_it(tmp_path, capsys):
-    import importlib.util
-    from pathlib import Path
-
-    path = Path(__file__).resolve().parents[2] / "benchmarks" / "drift_anatomy.py"
-    spec = importlib.util.spec_from_file_location("drift_anatomy_benchmark", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
+def test_the_benchmark_prints_the_stretch_and_draws_it(tmp_path, capsys, bench_script):
+    mod = bench_script("drift_anatomy")
     run = _write(tmp_path)
     assert mod.main([str(run), "--window", "4", "--nodes", "11.5:12", "--png"]) == 0
     out = capsys.readouterr().out

@@ -1,21 +1,11 @@
 """benchmarks/motion_scale.py: the whole-trajectory fit recovers a planted scale and turn."""
 
-import importlib.util
-from pathlib import Path
-
 import numpy as np
 import pytest
 
 
-def _bench():
-    path = Path(__file__).resolve().parents[2] / "benchmarks" / "motion_scale.py"
-    spec = importlib.util.spec_from_file_location("motion_scale_benchmark", path)
-    mod = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(mod)
-    return mod
-
-
-def test_map_fit_recovers_a_planted_axis_scale_turn_and_shift():
+def test_map_fit_recovers_a_planted_axis_scale_turn_and_shift(bench_script):
+    map_fit = bench_script("motion_scale").map_fit
     t = np.linspace(0.0, 2 * np.pi, 400)
     gt = np.column_stack([6.0 * np.cos(t) + 1.0, 3.0 * np.sin(2 * t) - 2.0])
     p = gt - gt[0]
@@ -24,9 +14,9 @@ def test_map_fit_recovers_a_planted_axis_scale_turn_and_shift():
     q = p * np.array([0.995, 0.98])
     q = q @ np.array([[np.cos(th), np.sin(th)], [-np.sin(th), np.cos(th)]])
     est = q + gt[0] + np.array([0.03, -0.02])
-    sx, sy, turn, before, after = _bench().map_fit(est, gt)
+    sx, sy, turn, before, after = map_fit(est, gt)
     assert sx == pytest.approx(0.995, abs=2e-4) and sy == pytest.approx(0.98, abs=2e-4)
     assert turn == pytest.approx(0.4, abs=0.01)
     assert before > 0.05 and after < 0.002
     # A trajectory on the truth fits to nothing.
-    assert _bench().map_fit(gt, gt)[3:] == pytest.approx((0.0, 0.0), abs=1e-12)
+    assert map_fit(gt, gt)[3:] == pytest.approx((0.0, 0.0), abs=1e-12)
