@@ -41,17 +41,20 @@ class RangeFilterConfig(StrictModel):
     )
     mode_reach_hit_share: float = Field(
         0.93, gt=0.0, le=1.0,
-        description="with cut_at_mode_reach, valid readings count as hits only below this share of their mode's reach, "
-                    "and as no target from there on. The reach is where the compression starts for a target facing the "
-                    "zone; an oblique wall returns less signal (cos of its incidence) and is compressed from "
-                    "reach * sqrt(cos) on: 0.93 of the reach at 30 deg. benchmarks/reading_accuracy.py --by reported on thesis-2d-physical's "
-                    "8 x 3x3 220 ms recordings (seed 0, mode reach 2.5 m): readings reported at 2.325-2.4 and 2.4-2.5 m "
-                    "were 3.8 and 8.5 cm short on average in thesis-b (3.8 and 7.0 in thesis-a), 17 and 36 % of them "
-                    "more than 10 cm off (16 and 28), against 0.4 cm and 2 % (1.3 cm, 4.6 %) at 2-2.25 m. Measured (multizone and sparse rows, cumulated RMS summed, capped "
-                    "at 3 m): thesis-2d-physical seeds 0-2 870.6 -> 859.4 cm, thesis-b at worst 0.58 / 0.54 / 0.44 -> "
-                    "0.28 / 0.27 / 0.39 m; office-c seeds 0-4 2082.6 -> 1879.2 cm, runs lost 12 -> 11 of 25; 0.90 and "
-                    "0.85 lost thesis-b at seed 0, 0.96 gave 841.3 and 2059.5 cm. Held out: physical seeds 3-4 825.4 -> "
-                    "786.1 cm; warehouse-d seeds 0-2 3211.5 -> 2670.8 cm (13 of 15 lost either way)",
+        description="with cut_at_mode_reach, valid readings count as hits only below this share of their mode's "
+                    "reach, and as no target from there on. The reach is where the compression starts for a target "
+                    "facing the zone; an oblique wall returns less signal (the cos of its incidence) and is "
+                    "compressed from reach * sqrt(cos) on: 0.93 of the reach at 30 deg. benchmarks/reading_accuracy.py "
+                    "--by reported, thesis-2d-physical's 8 x 3x3 220 ms recordings at seed 0 (reach 2.5 m): readings "
+                    "reported at 2.325-2.4 and 2.4-2.5 m were 3.8 and 8.5 cm short on average in thesis-b (3.8 and "
+                    "7.0 in thesis-a), 17 and 36 % of them more than 10 cm off (16 and 28), against 0.4 cm and 2 % "
+                    "(1.3 cm, 4.6 %) at 2-2.25 m. Measured on the 14 multizone rows (cumulated RMS summed, capped at "
+                    "3 m): thesis-2d-physical seeds 0-2 666.2 -> 647.6 cm, thesis-b at worst 0.58 / 0.54 / 0.44 -> "
+                    "0.28 / 0.27 / 0.39 m; office-c seeds 0-4 2082.6 -> 1879.2 cm, runs lost 12 -> 11 of 25. Held "
+                    "out: physical seeds 3-4 677.2 -> 643.7 cm; warehouse-d seeds 0-2 3211.5 -> 2670.8 cm (13 of 15 "
+                    "lost either way); few-sensors' 4- and 5-sensor rows 201.8 -> 246.5 cm (worse). Chosen with the "
+                    "1x1 and 2x2 rows in the sums (870.6 cm at 1.0): 0.85 and 0.90 lost thesis-b at seed 0 (1128.7, "
+                    "1143.4 cm), 0.96 gave 841.3 cm and office-c 2059.5 cm. The sparse family keeps 1.0",
     )
     free_space_reach_m: float | None = Field(
         1.0, gt=0.0,
