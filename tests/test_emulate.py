@@ -343,3 +343,21 @@ def test_sigma_fail_readings_keep_their_range_and_the_accuracy_benchmark_measure
         assert counts == {f"{lo}-{lo + 1}": int(h) for lo, h in enumerate(hist) if h}
     # (the two bandings differ here: some readings land in another band than their surface)
     assert not np.array_equal(np.histogram(cast[ok], [0, 1, 2, 3, 4])[0], np.histogram(reported[ok], [0, 1, 2, 3, 4])[0])
+
+
+def test_the_timing_benchmark_finds_a_planted_stamp_offset(dense: Path, tmp_path: Path, bench_script) -> None:
+    # The fixture turns at 30 deg/s; readings cast at their own stamps (thesis model, no noise)
+    # sit on the walls with the pose at their stamp, and a stamp planted 20 ms late is found.
+    out = tmp_path / "sparse"
+    emulate(dense, out, EmulateConfig(layout="ring:8", mode="3x3-33ms-long", max_range_m=4.0, model="thesis",
+                                      source="cast", timing="zones"))
+    bench = bench_script("reading_timing")
+    shifts = [-30.0, -20.0, -10.0, 0.0, 10.0, 20.0]
+    n, rows = bench.shift_profile(out, None, shifts, 0.3)
+    assert n > 50
+    means = [m for _, m, _ in rows]
+    assert shifts[int(np.argmin(means))] == 0.0 and means[3] < 0.005
+    _, late = bench.shift_profile(out, None, shifts, 0.3, stamp_offset_ns=20_000_000)
+    assert shifts[int(np.argmin([m for _, m, _ in late]))] == -20.0
+    with pytest.raises(ValueError, match="never yaws faster than 5 rad/s"):
+        bench.shift_profile(out, None, shifts, 5.0)
