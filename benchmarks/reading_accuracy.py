@@ -35,22 +35,11 @@ def reading_errors(recording: Path, world_path: Path | None, status: int = 0) ->
     range) with ground truth, metres (cast NaN: no surface)."""
     from dataclasses import fields
 
+    from tofslam.evaluate.ground_truth import recording_truth_and_world
     from tofslam.io.bag import TofPoints
-    from tofslam.io.bag import open_recording
     from tofslam.slam.readings import estimate_reach, tof_rays
-    from tofslam.world.world import load_world
 
-    rec = open_recording(recording)
-    gt = rec.ground_truth()
-    if gt is None:
-        raise ValueError(f"{recording}: no /ground_truth in the recording")
-    if world_path is None:
-        if rec.folder is None:
-            raise ValueError(f"{recording}: a bare bag, so there is no world.ply beside it (give --world)")
-        world_path = rec.folder / "world.ply"
-    if not Path(world_path).exists():
-        raise ValueError(f"{world_path}: no world mesh (give --world)")
-    world = load_world(world_path)
+    rec, gt, world = recording_truth_and_world(recording, world_path)
     tof = rec.tof_points()
     reach = estimate_reach(tof.ranges_m, tof.status == 0, None, None)
     if status not in (0, 1):

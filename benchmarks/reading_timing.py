@@ -35,20 +35,9 @@ def shift_profile(recording: Path, world_path: Path | None, shifts_ms: list[floa
 
     ``stamp_offset_ns`` is added to every reading's stamp first (a planted timing error).
     """
-    from tofslam.io.bag import open_recording
-    from tofslam.world.world import load_world
+    from tofslam.evaluate.ground_truth import recording_truth_and_world
 
-    rec = open_recording(recording)
-    gt = rec.ground_truth()
-    if gt is None:
-        raise ValueError(f"{recording}: no /ground_truth in the recording")
-    if world_path is None:
-        if rec.folder is None:
-            raise ValueError(f"{recording}: a bare bag, so there is no world.ply beside it (give --world)")
-        world_path = rec.folder / "world.ply"
-    if not Path(world_path).exists():
-        raise ValueError(f"{world_path}: no world mesh (give --world)")
-    world = load_world(world_path)
+    rec, gt, world = recording_truth_and_world(recording, world_path)
     tof = rec.tof_points()
     stamps = tof.stamps_ns.astype(np.int64) + int(stamp_offset_ns)
     margin = int(max(abs(s) for s in shifts_ms) * 1e6) + 10_000_000

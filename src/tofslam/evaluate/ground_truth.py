@@ -123,3 +123,29 @@ def pair_with_ground_truth(
         n_outside=len(estimate) - n_in,
         n_in_ground_truth_gaps=n_in - n_keep,
     )
+
+
+def recording_truth_and_world(recording: Path, world_path: Path | None = None):
+    """(recording, ground truth, world) of a recording checked against its world.
+
+    ``world_path`` defaults to the ``world.ply`` the simulation or emulation wrote beside the
+    recording (for a real flight: a mesh of the room, given).
+
+    Raises:
+        ValueError: no ground truth in the recording, a bare bag without ``world_path``, or no mesh
+            at ``world_path``.
+    """
+    from tofslam.io.bag import open_recording
+    from tofslam.world.world import load_world
+
+    rec = open_recording(recording)
+    gt = rec.ground_truth()
+    if gt is None:
+        raise ValueError(f"{recording}: no /ground_truth in the recording")
+    if world_path is None:
+        if rec.folder is None:
+            raise ValueError(f"{recording}: a bare bag, so there is no world.ply beside it (give --world)")
+        world_path = rec.folder / "world.ply"
+    if not Path(world_path).exists():
+        raise ValueError(f"{world_path}: no world mesh (give --world)")
+    return rec, gt, load_world(world_path)
