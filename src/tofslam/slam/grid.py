@@ -155,22 +155,18 @@ def insert_rays(
                 # The two commonest cases, a cell this scan already updated and one held at the lower
                 # clamp (mapped free space), are decided here: as calls of _apply they cost the
                 # arrays' reference counts, 61 ns a cell against 3 ns for the walk (dense rows).
-                if free_only and spare_hits:
-                    if ever_hit[r, c] == 1:
-                        break
-                    if stamp[r, c] != miss_id:
-                        if logodds[r, c] == lo_min32:
-                            stamp[r, c] = miss_id
-                            free_only_sum[r, c] += lo_min - logodds[r, c]  # what _apply returns there
-                        else:
-                            free_only_sum[r, c] += _apply(logodds, prob, match, known, stamp, r, c, miss_delta,
-                                                          lo_min, lo_max, miss_id, True, match_floor)
-                elif stamp[r, c] != miss_id:
+                spares = free_only and spare_hits
+                if spares and ever_hit[r, c] == 1:
+                    break
+                if stamp[r, c] != miss_id:
                     if logodds[r, c] == lo_min32:
                         stamp[r, c] = miss_id
+                        taken = lo_min - logodds[r, c]  # what _apply returns there
                     else:
-                        _apply(logodds, prob, match, known, stamp, r, c, miss_delta, lo_min, lo_max, miss_id, True,
-                               match_floor)
+                        taken = _apply(logodds, prob, match, known, stamp, r, c, miss_delta, lo_min, lo_max, miss_id,
+                                       True, match_floor)
+                    if spares:
+                        free_only_sum[r, c] += taken
             if at_end:
                 break
             if t_max_x < t_max_y:
