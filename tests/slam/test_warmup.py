@@ -38,7 +38,7 @@ def test_cached_here_follows_numbas_own_index(tmp_path):
 
 def test_is_warm_needs_every_recorded_kernel_cached(tmp_path, monkeypatch):
     record = tmp_path / "tofslam-kernels-multizone.json"
-    monkeypatch.setattr(warmup, "_record_path", lambda family: tmp_path / f"tofslam-kernels-{family}.json")
+    monkeypatch.setattr(warmup, "_record_path", lambda family, kernels: tmp_path / f"tofslam-kernels-{family}.json")
     names = sorted(warmup.slam_kernels())[:3]
     cached = set(names)
     monkeypatch.setattr(warmup, "_cached_here", lambda d: d.py_func.__module__ + "." + d.__name__ in cached)

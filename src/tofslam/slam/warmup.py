@@ -64,8 +64,7 @@ def _cached_here(dispatcher) -> bool:
     return any(key[1] == magic for key in index)
 
 
-def _record_path(family: str) -> Path:
-    kernels = slam_kernels()
+def _record_path(family: str, kernels: dict[str, object]) -> Path:
     first = kernels[sorted(kernels)[0]]
     return Path(first._cache._cache_path) / f"tofslam-kernels-{family}.json"
 
@@ -73,11 +72,11 @@ def _record_path(family: str) -> Path:
 def is_warm(family: str) -> bool:
     """True when every kernel a run of ``family`` compiled last time is cached for this CPU."""
     try:
-        path = _record_path(family)
+        kernels = slam_kernels()
+        path = _record_path(family, kernels)
         if not path.is_file():
             return False
         names = json.loads(path.read_text())
-        kernels = slam_kernels()
         return all(name in kernels and _cached_here(kernels[name]) for name in names)
     except (OSError, ValueError, AttributeError, TypeError, IndexError, KeyError):
         # numba's cache classes changed shape, or the record is unreadable: compile in place.
@@ -109,8 +108,9 @@ def _compile_family(family: str) -> None:
     from tofslam.slam import run_slam
 
     run_slam(warm_flight(family), config={"family": family, **WARM_CONFIG}, evaluate_ground_truth=False)
-    used = sorted(name for name, d in slam_kernels().items() if d.signatures)
-    atomic_write_text(_record_path(family), json.dumps(used))
+    kernels = slam_kernels()
+    used = sorted(name for name, d in kernels.items() if d.signatures)
+    atomic_write_text(_record_path(family, kernels), json.dumps(used))
 
 
 def ensure_compiled(family: str) -> bool:
