@@ -171,7 +171,7 @@ def test_inherited_rows_keep_their_relative_paths(tmp_path):
     assert spec.rows[0].layout == str((sub / "eight.yaml").resolve())
 
 
-@pytest.mark.parametrize("name", ["office-c", "warehouse-d"])
+@pytest.mark.parametrize("name", ["office-c", "warehouse-d", "house-e"])
 def test_an_unseen_building_study_resolves_its_mission_and_needs_no_thesis_figures(name):
     bench = Path(__file__).resolve().parents[2] / "benchmarks"
     spec, _ = load_study(bench / "studies" / f"{name}.yaml")
