@@ -1,4 +1,4 @@
-# A held-out building: house-e (benchmarks/worlds/house-e.yaml, a 1.2 m hallway, four rooms within
+# A held-out building: house-e (benchmarks/worlds/house-e.yaml, a 1.4 m hallway, four rooms within
 # the reach from their middle and a 4 m x 10 m living room) flown by benchmarks/worlds/house-e.csv,
 # which visits every room. Made at stop 38, after every SLAM default was set: nothing was chosen
 # on this building. Physical VL53L1X model and noisy IMU, as in office-c; the rows are the multizone
