@@ -12,7 +12,9 @@ displacement's length does not depend on the map frame's heading, so no alignmen
 scale off 1 shows as error growing with the distance flown, which loop closures then have to
 pull back.
 
-Where the evaluation wrote trajectory_compensated.tum (the estimate in the truth's frame), the
+Where the evaluation wrote trajectory_compensated.tum (the estimate in the truth's frame), the same
+windows give the scale along each map axis ("along x, y": the slope of the estimated displacement
+on the true one, over the windows that moved at least 0.5 m along that axis), and the
 whole final trajectory is also fitted to the truth by a scale per map axis, a turn and a shift
 (linear least squares, positions taken from the start): a map shrunk along y shows as a y scale
 under 1, however well its motion matches over 5 s, and the RMS left after the fit says how much of
@@ -43,6 +45,25 @@ def window_sums(est: Trajectory, gt: Trajectory, window_s: float) -> tuple[float
     d_est = np.hypot(*(est.positions_xyz[b, :2] - est.positions_xyz[a, :2]).T)
     moved = d_true > 0.5
     return float(d_est[moved].sum()), float(d_true[moved].sum())
+
+
+def axis_window_scales(est_xy: np.ndarray, gt_xy: np.ndarray, stamps_ns: np.ndarray, window_s: float,
+                       min_move_m: float = 0.5) -> tuple[float, float]:
+    """Per map axis, the least-squares slope of the estimate's displacement over ``window_s``
+    windows on the truth's (windows where the truth moved less than ``min_move_m`` along that axis
+    left out; NaN when none): the local motion's scale along x and along y, which a map stretched
+    along one axis and shrunk along the other shows where the length-only scale averages them out.
+    ``est_xy`` must be in the truth's frame (the evaluation's compensated trajectory)."""
+    t = np.asarray(stamps_ns, np.int64)
+    k = np.searchsorted(t, t + int(window_s * 1e9))
+    ok = k < len(t)
+    a, b = np.flatnonzero(ok), k[ok]
+    de, dg = est_xy[b] - est_xy[a], gt_xy[b] - gt_xy[a]
+    out = []
+    for ax in (0, 1):
+        m = np.abs(dg[:, ax]) > min_move_m
+        out.append(float(de[m, ax] @ dg[m, ax] / (dg[m, ax] @ dg[m, ax])) if m.any() else float("nan"))
+    return out[0], out[1]
 
 
 def map_fit(est_xy: np.ndarray, gt_xy: np.ndarray) -> tuple[float, float, float, float, float]:
@@ -99,7 +120,9 @@ def main(argv: list[str] | None = None) -> int:
         comp = run / "trajectory_compensated.tum"
         if comp.is_file() and len(c := read_tum(comp)) == len(gt):
             sx, sy, turn, before, after = map_fit(c.positions_xyz[:, :2], gt.positions_xyz[:, :2])
-            fit = f"; map fit: x {sx:.4f}, y {sy:.4f}, turn {turn:+.2f} deg, RMS {100 * before:.1f} -> {100 * after:.1f} cm"
+            wx, wy = axis_window_scales(c.positions_xyz[:, :2], gt.positions_xyz[:, :2], c.stamps_ns, args.window_s)
+            fit = (f"; along x {wx:.4f}, y {wy:.4f}; map fit: x {sx:.4f}, y {sy:.4f}, turn {turn:+.2f} deg, "
+                   f"RMS {100 * before:.1f} -> {100 * after:.1f} cm")
         print(f"{run.name:34s} motion scale {s_est / s_true:.4f}  ({s_true:.0f} m of windows){fit}")
         scales.append(s_est / s_true)
     if not scales:

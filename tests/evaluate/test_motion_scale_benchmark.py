@@ -20,3 +20,16 @@ def test_map_fit_recovers_a_planted_axis_scale_turn_and_shift(bench_script):
     assert before > 0.05 and after < 0.002
     # A trajectory on the truth fits to nothing.
     assert map_fit(gt, gt)[3:] == pytest.approx((0.0, 0.0), abs=1e-12)
+
+
+def test_axis_window_scales_recover_a_planted_scale_per_axis(bench_script):
+    scales = bench_script("motion_scale").axis_window_scales
+    t = np.linspace(0.0, 4 * np.pi, 800)
+    stamps = (t * 5e9).astype(np.int64)  # 20 s per turn of the figure
+    gt = np.column_stack([5.0 * np.cos(t), 2.0 * np.sin(3 * t)])
+    est = (gt - gt[0]) * np.array([0.97, 1.015]) + gt[0] + 0.1  # a shift changes no displacement
+    sx, sy = scales(est, gt, stamps, window_s=3.0)
+    assert sx == pytest.approx(0.97, abs=1e-9) and sy == pytest.approx(1.015, abs=1e-9)
+    # No window moves 0.5 m along y: that axis has no scale.
+    flat = np.column_stack([gt[:, 0], 0.01 * np.sin(t)])
+    assert np.isnan(scales(flat, flat, stamps, window_s=3.0)[1])
