@@ -35,12 +35,17 @@ from tofslam.geometry import Trajectory
 from tofslam.io.tum import read_tum
 
 
-def window_sums(est: Trajectory, gt: Trajectory, window_s: float) -> tuple[float, float]:
-    """(sum of estimated, sum of true) displacements over ``window_s`` windows (gt at est's stamps)."""
-    t = est.stamps_ns
+def _window_pairs(stamps_ns: np.ndarray, window_s: float) -> tuple[np.ndarray, np.ndarray]:
+    """(start, end) pose indices of every ``window_s`` window that ends within the trajectory."""
+    t = np.asarray(stamps_ns, np.int64)
     k = np.searchsorted(t, t + int(window_s * 1e9))
     ok = k < len(t)
-    a, b = np.flatnonzero(ok), k[ok]
+    return np.flatnonzero(ok), k[ok]
+
+
+def window_sums(est: Trajectory, gt: Trajectory, window_s: float) -> tuple[float, float]:
+    """(sum of estimated, sum of true) displacements over ``window_s`` windows (gt at est's stamps)."""
+    a, b = _window_pairs(est.stamps_ns, window_s)
     d_true = np.hypot(*(gt.positions_xyz[b, :2] - gt.positions_xyz[a, :2]).T)
     d_est = np.hypot(*(est.positions_xyz[b, :2] - est.positions_xyz[a, :2]).T)
     moved = d_true > 0.5
@@ -54,10 +59,7 @@ def axis_window_scales(est_xy: np.ndarray, gt_xy: np.ndarray, stamps_ns: np.ndar
     left out; NaN when none): the local motion's scale along x and along y, which a map stretched
     along one axis and shrunk along the other shows where the length-only scale averages them out.
     ``est_xy`` must be in the truth's frame (the evaluation's compensated trajectory)."""
-    t = np.asarray(stamps_ns, np.int64)
-    k = np.searchsorted(t, t + int(window_s * 1e9))
-    ok = k < len(t)
-    a, b = np.flatnonzero(ok), k[ok]
+    a, b = _window_pairs(stamps_ns, window_s)
     de, dg = est_xy[b] - est_xy[a], gt_xy[b] - gt_xy[a]
     out = []
     for ax in (0, 1):
