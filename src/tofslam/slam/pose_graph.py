@@ -31,7 +31,12 @@ those after a long stretch of matches on too few hits to close a loop with (a re
 four are hand-written:
 gtsam's marginals would give an uncertainty, not a contradiction with the map, and the graph's
 intra-submap constraints count one local estimate once per node as if independent, so its
-marginals would understate a corridor's drift (not measured here).
+marginals understate the drift. Measured by ``benchmarks/graph_marginals.py`` (gtsam's marginals of
+the final graph, each node's position covariance against its error from the truth, first-pose
+aligned as the thesis's metric): the mean NEES was 1.5 on thesis-2d's 8 x 3x3 at seed 1 (4.8 cm
+RMS) but 7.9-1448 (2 if calibrated) on 16 multizone and sparse runs of house-e, office-c and
+thesis-2d-physical at seed 0, 3-65 % of their nodes inside their 95 % ellipse; the two runs 1.4
+and 2.2 m RMS off stated 9 cm.
 
 Online, a share ``loop_closure.sampling_ratio`` of the node/submap pairs near each other is
 searched (to keep the run real-time). With ``loop_closure.final_search_flagged``,
@@ -209,6 +214,7 @@ class PoseGraph:
         self.heading_drift_rad_s = 0.0
         # The last optimization's result (the start of the next one).
         self._values = gtsam.Values()
+        self._last_graph: gtsam.NonlinearFactorGraph | None = None  # what the last optimization solved
         self._value_keys: set[int] = set()  # the keys in _values (a Python set: no call into gtsam per node)
 
     # -- bookkeeping --------------------------------------------------------------------------
@@ -791,6 +797,7 @@ class PoseGraph:
             params.setRelativeErrorTol(pg.online_relative_error_tol)
         result = gtsam.LevenbergMarquardtOptimizer(graph, values, params).optimize()
         self._values = result
+        self._last_graph = graph
         # All poses at once, in the result's key order; a key's character and index from its bits
         # (gtsam.Symbol's layout: the character in the top 8 of 64), not a Symbol per key.
         poses = gtsam.utilities.extractPose2(result)
@@ -801,6 +808,22 @@ class PoseGraph:
             (self.node_global if c == _NODE_CHAR else self.submap_global)[i] = pose.copy()
         self.n_optimizations += 1
         self._measure_heading_drift()
+
+    def node_position_covariances(self) -> np.ndarray:
+        """(N, 2, 2) each node's position covariance in the map frame, from gtsam's marginals of the
+        last optimized graph (its robust factors at their final weights). A diagnostic, not a
+        quality measure: the module docstring gives how far it understates the error
+        (``benchmarks/graph_marginals.py`` measures it)."""
+        if self._last_graph is None:
+            raise RuntimeError("the graph has not been optimized yet")
+        marginals = gtsam.Marginals(self._last_graph, self._values)
+        out = np.empty((len(self._nodes), 2, 2))
+        for i, n in enumerate(self._nodes):
+            # gtsam's Pose2 covariance is in the pose's own frame: turned by its heading.
+            c = marginals.marginalCovariance(_X(n.index))[:2, :2]
+            R = rot2(float(self.node_global[n.index][2]))
+            out[i] = R @ c @ R.T
+        return out
 
     def _measure_heading_drift(self) -> None:
         """Refit :attr:`heading_drift_rad_s` on the optimized graph (see ``pose_graph.heading_drift_min_span_s``).
