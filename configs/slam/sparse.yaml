@@ -40,6 +40,7 @@ imu:
   use_message_covariance: true
   level_window_s: 1.0
   initial_tilt_sigma_deg: 1.0
+  level_ties_accel_bias: false
   initial_gyro_bias_sigma_rad_s: 0.001
   gap_accel_sigma_mps2: 2.0
   gap_rate_sigma_rad_s: 0.5

@@ -241,6 +241,43 @@ def test_the_state_summary_reports_roll_and_pitch_of_a_tilted_start():
     assert s["roll_deg"] == pytest.approx(3.0, abs=1e-6)
     assert s["pitch_deg"] == pytest.approx(-2.0, abs=1e-6)
     assert s["sd_tilt_x_deg"] == pytest.approx(1.0) and s["sd_vx_mps"] == pytest.approx(0.3)
+    # With the levelling's tie, the levelling's own 1 deg and the tilt it makes of the 0.2 m/s^2 bias.
+    nav = InertialNavigator(_ns(t), gyro, acc, replace(NOISE, level_ties_accel_bias=True), max_gap_s=0.1)
+    s = dict(zip(STATE_COLUMNS, nav.state_summary()))
+    assert s["sd_tilt_x_deg"] == pytest.approx(math.hypot(1.0, math.degrees(0.2 / G)), rel=1e-3)
+
+
+def test_the_levelling_ties_the_tilt_to_the_accelerometer_bias_so_their_sum_starts_known():
+    # Tilted at rest with a horizontal accelerometer bias: the levelled attitude absorbs the bias,
+    # so the predicted horizontal acceleration error g (dtheta_y, -dtheta_x) - (R db)_xy starts with
+    # the levelling's own variance (g sigma_tilt)^2, not that plus the bias's 0.2^2.
+    from scipy.spatial.transform import Rotation
+
+    t, gyro, acc = _stream(2.0)
+    R = Rotation.from_euler("ZYX", [0.0, math.radians(-2.0), math.radians(3.0)]).as_matrix()
+    acc[:] = R.T @ np.array([0.0, 0.0, G]) + np.array([0.05, -0.03, 0.0])
+    untied = InertialNavigator(_ns(t), gyro, acc, NOISE, max_gap_s=0.1)
+    nav = InertialNavigator(_ns(t), gyro, acc, replace(NOISE, level_ties_accel_bias=True), max_gap_s=0.1)
+    Rn = nav.rotation
+    H = np.zeros((2, nav.n_err))
+    H[0, 7], H[1, 6] = G, -G
+    H[:, 12:15] = -Rn[:2]
+    cov = H @ nav.P @ H.T
+    assert cov == pytest.approx(np.eye(2) * (G * NOISE.initial_tilt_sigma) ** 2, abs=1e-9)
+    # Untied (the default), the two add up.
+    assert np.diag(H @ untied.P @ H.T) == pytest.approx([(G * NOISE.initial_tilt_sigma) ** 2 + 0.2**2] * 2, rel=1e-6)
+    # The bias alone keeps its prior, and the covariance stays symmetric positive definite.
+    assert np.diag(nav.P)[12:15] == pytest.approx([0.2**2] * 3)
+    assert np.allclose(nav.P, nav.P.T) and np.linalg.eigvalsh(nav.P).min() > 0
+    # Left alone at rest for 2 s, the stated position sigma follows: 1/2 g sigma_tilt t^2 and the
+    # initial velocity's 0.3 t, not the bias's 1/2 0.2 t^2 on top as untied.
+    nav.advance_to(T0 + 1_990_000_000)
+    t_s = 1.99
+    expect = math.hypot(0.3 * t_s, 0.5 * G * NOISE.initial_tilt_sigma * t_s**2)
+    assert math.sqrt(nav.P[0, 0]) == pytest.approx(expect, rel=0.02)
+    untied.advance_to(T0 + 1_990_000_000)
+    expect = math.hypot(0.3 * t_s, 0.5 * math.hypot(G * NOISE.initial_tilt_sigma, 0.2) * t_s**2)
+    assert math.sqrt(untied.P[0, 0]) == pytest.approx(expect, rel=0.02)
 
 
 def test_roll_pitch_of_matches_the_euler_angles_of_any_attitude():

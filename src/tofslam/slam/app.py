@@ -248,7 +248,7 @@ def _navigator(imu, cfg: SlamConfig, report: InputReport, drag_per_s: float | No
         gap_rate_sigma=c.gap_rate_sigma_rad_s, vertical_velocity_sigma=c.vertical_velocity_sigma_mps,
         rotor_drag_per_s=drag_per_s, rotor_drag_sigma=c.rotor_drag_sigma_mps2, rotor_drag_window_s=c.rotor_drag_window_s,
         map_yaw_sigma=math.radians(c.map_yaw_sigma_deg), map_yaw_time_s=c.map_yaw_time_s,
-        wind_sigma=c.wind_sigma_mps or 0.0, wind_time_s=c.wind_time_s,
+        wind_sigma=c.wind_sigma_mps or 0.0, wind_time_s=c.wind_time_s, level_ties_accel_bias=c.level_ties_accel_bias,
     )
     return InertialNavigator(imu.stamps_ns, imu.angular_velocity_xyz, imu.linear_acceleration_xyz, noise, c.max_gap_s,
                              c.level_window_s)

@@ -179,6 +179,15 @@ class ImuConfig(StrictModel):
                     "rest or hovering; a change of dv m/s tilts it by dv / (g * window) rad)",
     )
     initial_tilt_sigma_deg: float = Field(1.0, gt=0.0, description="ins: roll/pitch uncertainty after levelling")
+    level_ties_accel_bias: bool = Field(
+        False,
+        description="ins: the initial tilt error carries the levelling's image of the accelerometer bias, fully "
+                    "correlated with it (initial_tilt_sigma_deg is then the levelling's own error on top); false = "
+                    "the two independent. Measured on the 14 multizone rows (cumulated RMS summed, capped at 3 m): "
+                    "thesis-2d-physical seeds 0-2 647.6 -> 583.9 cm, office-c seeds 0-4 1879.2 -> 1672.0 cm, "
+                    "house-e's ToF rows seeds 0-2 1181.7 -> 926.6 cm (lost 4 -> 5), but thesis-2d seeds 0-2 (a "
+                    "noise-free IMU) 352.5 -> 466.6 cm with thesis-b lost at seed 0: off until a default serves both",
+    )
     initial_gyro_bias_sigma_rad_s: float = Field(
         0.001, gt=0.0,
         description="ins: initial gyro bias uncertainty: a calibrated MEMS gyro's turn-on residual (0.05 deg/s, "

@@ -92,6 +92,8 @@ class InsNoise:
             first-order Gauss-Markov process of correlation time ``wind_time_s`` per map axis (0 = not
             modelled: the drag's airspeed is the ground velocity, and its error is all in
             ``rotor_drag_sigma``, white).
+        level_ties_accel_bias: the initial tilt error also holds the levelling's image of the
+            accelerometer bias, fully correlated with it (:func:`_tie_tilt_to_accel_bias`).
     """
 
     gyro_noise: float
@@ -112,6 +114,7 @@ class InsNoise:
     map_yaw_time_s: float = 10.0
     wind_sigma: float = 0.0
     wind_time_s: float = 2.0
+    level_ties_accel_bias: bool = False
 
 
 @nb.njit(cache=True, inline="always")
@@ -230,6 +233,31 @@ def _propagate(x, P, t_cur, t_to, k_next, t_s, gyro, accel, q_noise, max_gap_s, 
             hist_x[k_next, :] = x
             k_next += 1
     return k_next
+
+
+def _tie_tilt_to_accel_bias(P: np.ndarray, R0: np.ndarray, g: float) -> None:
+    """Add to the initial covariance ``P`` (in place) the tilt error the levelling makes of an
+    accelerometer bias, fully correlated with it.
+
+    The levelled attitude maps the mean specific force ``f = R^T (0, 0, g) + b`` (at rest) to the
+    vertical, so a bias ``b`` comes out as a tilt error that cancels it in the predicted
+    acceleration: with the global attitude error ``dtheta`` (true ``R = Exp(dtheta) R0``) and the
+    bias error ``db``, the horizontal acceleration error ``g (dtheta_y, -dtheta_x) - (R0 db)_xy`` is
+    zero at that attitude. So ``dtheta_xy = J db`` with ``J = [[0, -1, 0], [1, 0, 0]] R0 / g``, on
+    top of the levelling's own error (``initial_tilt_sigma``: the drone's mean acceleration over
+    the levelling window over g). Taken independent, a 0.2 m/s^2 bias and a 1 deg tilt predicted
+    0.26 m/s^2 of horizontal acceleration error from the first sample where the exact sum is the
+    levelling's own 0.17, and the first seconds' matches, on a submap seen from one hover,
+    set the motion alone (thesis-a, thesis model, 6 x 4x4 400 ms 4 m at seed 2: 5 cm short
+    within 2 s of the take-off, with the IMU's prediction within 2 mm). An option
+    (``imu.level_ties_accel_bias``): it measured better with the simulator's noisy IMU and worse
+    with the thesis's ideal one (the config field gives the figures).
+    """
+    J = (np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0]]) @ R0) / g
+    Pb = P[12:15, 12:15]
+    P[6:8, 6:8] += J @ Pb @ J.T
+    P[6:8, 12:15] = J @ Pb
+    P[12:15, 6:8] = (J @ Pb).T
 
 
 def _level_quaternion(accel: np.ndarray, gyro: np.ndarray | None = None, t_s: np.ndarray | None = None) -> np.ndarray:
@@ -382,6 +410,8 @@ class InertialNavigator:
         P[8, 8] = 1e-8  # the map frame is the initial heading
         P[9:12, 9:12] = np.eye(3) * noise.initial_gyro_bias_sigma**2
         P[12:15, 12:15] = np.eye(3) * noise.initial_accel_bias_sigma**2
+        if noise.level_ties_accel_bias:
+            _tie_tilt_to_accel_bias(P, _qmat(x[0:4]), GRAVITY_MPS2)
         if self._has_map_yaw:
             P[15, 15] = noise.map_yaw_sigma**2
         if self._has_wind:
