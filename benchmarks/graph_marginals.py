@@ -29,11 +29,6 @@ import numpy as np
 CHI2_2DOF_95 = 5.991  # the 95 % quantile of chi^2 with 2 degrees of freedom
 
 
-def _rot(theta: float) -> np.ndarray:
-    c, s = math.cos(theta), math.sin(theta)
-    return np.array([[c, -s], [s, c]])
-
-
 def nees_summary(err: np.ndarray, cov: np.ndarray) -> dict[str, float]:
     """Errors (N, 2) against their stated covariances (N, 2, 2): the RMS error and sigma (metres),
     the mean NEES and the share of errors inside their 95 % ellipse."""
@@ -52,6 +47,7 @@ def measure(recording: Path, config: Path | None) -> dict[str, float]:
     from tofslam.io.tum import read_tum
     from tofslam.slam import slam2d
     from tofslam.slam.app import run_slam
+    from tofslam.slam.local_builder import rot2
 
     captured: dict[str, np.ndarray] = {}
     finish = slam2d.Slam2D.finish
@@ -74,7 +70,7 @@ def measure(recording: Path, config: Path | None) -> dict[str, float]:
         slam2d.Slam2D.finish = finish
     # The compensated estimate is the estimate turned by minus the first-pose yaw offset (and
     # shifted): its covariances turn with it.
-    turn = _rot(-math.radians(result.metrics.thesis.yaw_offset_deg))
+    turn = rot2(-math.radians(result.metrics.thesis.yaw_offset_deg))
     row = {int(s): i for i, s in enumerate(captured["stamps"])}  # the last node of a shared stamp, as the trajectory
     idx = np.array([row[int(s)] for s in est.stamps_ns])
     cov = turn @ captured["cov"][idx] @ turn.T
