@@ -41,13 +41,6 @@ def _read_quality(path: Path) -> dict[str, np.ndarray]:
     return cols
 
 
-def _read_bias(path: Path) -> tuple[int, np.ndarray]:
-    lines = path.read_text().splitlines()
-    t0 = int(lines[0].split(":")[1].split()[0])
-    data = np.loadtxt(lines[2:], delimiter=",", ndmin=2)
-    return t0, data
-
-
 def _heading_rate(run: Path, q: dict[str, np.ndarray]) -> float | None:
     """The fitted rate (rad/s) of optimized minus local yaw over the matched nodes, or None."""
     from tofslam.evaluate.consistency import MATCHES_FILE, _read_matches
@@ -102,16 +95,21 @@ def main(argv: list[str] | None = None) -> int:
             ("pitch deg", q["pitch_deg"], pitch_true, sd_tilt)]
     bias_file = Path(rec_path) / "imu_bias.csv" if Path(rec_path).is_dir() else Path(rec_path).parent / "imu_bias.csv"
     if bias_file.is_file():
-        b0, bias = _read_bias(bias_file)
-        tb = b0 + np.round(bias[:, 0] * 1e9).astype(np.int64)
+        from tofslam.sim.imu import ImuBiasTrack
+
+        try:
+            gyro_true, accel_true = ImuBiasTrack.from_csv(bias_file).at(stamps)
+        except ValueError as exc:
+            raise SystemExit(f"error: {exc}") from None
+        bias = np.column_stack([gyro_true, accel_true])
         for k, (name, unit) in enumerate([("gyro_bias", "rad_s")] * 3 + [("accel_bias", "mps2")] * 3):
             axis = "xyz"[k % 3]
-            truth = np.interp(stamps, tb, bias[:, 1 + k])
+            truth = bias[:, k]
             col = f"{name}_{axis}_{unit}"
             rows.append((f"{name} {axis} {unit.replace('_', '/')}", q[col], truth, q[f"sd_{col}"]))
         rate = _heading_rate(run, q)
         if rate is not None:
-            missed = float(np.mean(np.interp(stamps, tb, bias[:, 3]) - q["gyro_bias_z_rad_s"]))
+            missed = float(np.mean(gyro_true[:, 2] - q["gyro_bias_z_rad_s"]))
             print(f"heading correction: {-rate:+.5f} rad/s (minus the fitted rate); z-gyro bias missed "
                   f"(truth - estimate, mean): {missed:+.5f} rad/s")
     else:

@@ -118,3 +118,28 @@ def test_the_bias_track_is_the_bias_in_the_readings(tmp_path):
     row = [float(v) for v in lines[2 + 100].split(",")]
     assert row[0] == pytest.approx(10.0)
     np.testing.assert_allclose(row[1:4], track.gyro_bias[2000], rtol=1e-8)
+
+
+def test_bias_track_csv_reads_back_and_interpolates(tmp_path):
+    from tofslam.sim.imu import ImuBiasTrack
+
+    # A track at 10 Hz (what to_csv keeps), linear in time: from_csv returns it, at() interpolates it exactly.
+    t0 = 1_700_000_000_000_000_000
+    stamps = t0 + np.arange(0, 21) * 100_000_000
+    s = (stamps - t0) * 1e-9
+    gyro = np.column_stack([1e-3 * s, -2e-4 * s + 1e-3, np.full_like(s, 5e-4)])
+    accel = np.column_stack([0.01 * s, np.full_like(s, -0.05), 0.1 - 0.002 * s])
+    path = tmp_path / "imu_bias.csv"
+    path.write_text(ImuBiasTrack(stamps, gyro, accel).to_csv())
+    back = ImuBiasTrack.from_csv(path)
+    np.testing.assert_array_equal(back.stamps_ns, stamps)
+    np.testing.assert_allclose(back.gyro_bias, gyro, rtol=1e-8, atol=1e-15)
+    np.testing.assert_allclose(back.accel_bias, accel, rtol=1e-8, atol=1e-15)
+    q = t0 + np.array([50_000_000, 1_234_567_891])  # 0.05 s and 1.2345... s
+    g, a = back.at(q)
+    qs = (q - t0) * 1e-9
+    np.testing.assert_allclose(g[:, 0], 1e-3 * qs, rtol=1e-7)
+    np.testing.assert_allclose(a[:, 2], 0.1 - 0.002 * qs, rtol=1e-7)
+    path.write_text("t_s,gyro\n1,2\n")
+    with pytest.raises(ValueError, match="imu_bias.csv: expected"):
+        ImuBiasTrack.from_csv(path)

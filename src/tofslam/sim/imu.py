@@ -14,6 +14,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from pathlib import Path
+
 import numpy as np
 
 from tofslam.geometry import rotmat_from_wxyz
@@ -61,6 +63,33 @@ class ImuBiasTrack:
         head = "t_s,gyro_bias_x_rad_s,gyro_bias_y_rad_s,gyro_bias_z_rad_s,accel_bias_x_mps2,accel_bias_y_mps2,accel_bias_z_mps2"
         body = "\n".join(",".join(f"{v:.9g}" for v in r) for r in rows)
         return f"# stamp of t = 0: {int(self.stamps_ns[0])} ns\n{head}\n{body}\n"
+
+    @classmethod
+    def from_csv(cls, path) -> "ImuBiasTrack":
+        """Read what :meth:`to_csv` wrote (a simulated recording's ``imu_bias.csv``).
+
+        Raises:
+            ValueError: not such a file (names it and what was expected).
+        """
+        lines = Path(path).read_text().splitlines()
+        try:
+            t0 = int(lines[0].split(":")[1].split()[0])
+            data = np.loadtxt(lines[2:], delimiter=",", ndmin=2)
+        except (IndexError, ValueError) as exc:
+            raise ValueError(f"{path}: expected '# stamp of t = 0: N ns', a header and rows of t_s and six biases") from exc
+        if data.shape[1] != 7 or len(data) == 0:
+            raise ValueError(f"{path}: expected rows of 7 values (t_s, gyro xyz, accel xyz), got {data.shape}")
+        stamps = t0 + np.round(data[:, 0] * 1e9).astype(np.int64)
+        return cls(stamps, data[:, 1:4].copy(), data[:, 4:7].copy())
+
+    def at(self, stamps_ns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(gyro (N, 3), accel (N, 3)) biases at ``stamps_ns``, linearly interpolated (held past the ends)."""
+        t = np.asarray(stamps_ns, np.int64)
+        x = (self.stamps_ns - self.stamps_ns[0]).astype(np.float64)
+        q = (t - self.stamps_ns[0]).astype(np.float64)
+        g = np.column_stack([np.interp(q, x, self.gyro_bias[:, k]) for k in range(3)])
+        a = np.column_stack([np.interp(q, x, self.accel_bias[:, k]) for k in range(3)])
+        return g, a
 
 
 def simulate_imu(log: FlightLog, cfg: ImuConfig, rng: np.random.Generator) -> ImuSamples:
