@@ -13,7 +13,6 @@ Noise model (Kalibr / Forster et al. conventions), per axis and independent:
 from __future__ import annotations
 
 from dataclasses import dataclass
-
 from pathlib import Path
 
 import numpy as np
@@ -69,7 +68,7 @@ class ImuBiasTrack:
         """Read what :meth:`to_csv` wrote (a simulated recording's ``imu_bias.csv``).
 
         Raises:
-            ValueError: not such a file (names it and what was expected).
+            ValueError: the file is not in that format (names it and what was expected).
         """
         lines = Path(path).read_text().splitlines()
         try:
