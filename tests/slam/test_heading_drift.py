@@ -45,11 +45,14 @@ def test_too_few_nodes_give_no_trend():
     assert heading_drift(np.zeros(3, np.int64), np.zeros(3), np.zeros(3)) is None
 
 
-def _output(rate_rad_s: float, sd_bias_z: float):
+def _output(rate_rad_s: float, sd_bias_z: float, bias_z=lambda i: 0.0):
     stamps = np.arange(0, 60_000_000_000, 200_000_000, dtype=np.int64)
-    nav = np.zeros(len(STATE_COLUMNS))
-    nav[STATE_COLUMNS.index("sd_gyro_bias_z_rad_s")] = sd_bias_z
-    nodes = [SimpleNamespace(stamp_ns=int(s), pose_local=np.array([0.0, 0.0, 0.1]), navigator=nav) for s in stamps]
+    nodes = []
+    for i, s in enumerate(stamps):
+        nav = np.zeros(len(STATE_COLUMNS))
+        nav[STATE_COLUMNS.index("sd_gyro_bias_z_rad_s")] = sd_bias_z
+        nav[STATE_COLUMNS.index("gyro_bias_z_rad_s")] = bias_z(i)
+        nodes.append(SimpleNamespace(stamp_ns=int(s), pose_local=np.array([0.0, 0.0, 0.1]), navigator=nav))
     poses = np.column_stack([np.zeros((len(stamps), 2)), 0.1 + rate_rad_s * stamps * 1e-9])
     return SimpleNamespace(nodes=nodes, poses_xy_yaw=poses)
 
@@ -68,3 +71,13 @@ def test_a_drift_within_the_bias_sigma_is_only_logged():
     _report_heading(_output(0.0002, 1e-4), report)  # 2 sigma
     assert report.warnings == []
     assert any("2.0 times its stated sigma" in line for line in report.lines)
+
+
+def test_the_flight_bias_is_the_mean_estimate_plus_the_missed_rate():
+    # The graph turned the local heading back at -1e-3 rad/s: the navigator missed +1e-3 on average.
+    # Its estimate ramps from 0 to 4e-4 (mean 2e-4), so the flight's bias is 1.2e-3 rad/s.
+    report = InputReport()
+    _report_heading(_output(-0.0010, 1e-4, bias_z=lambda i: 4e-4 * i / 299), report)
+    assert report.values["z_gyro_bias_rad_s"] == pytest.approx(1.2e-3, rel=1e-9)
+    assert any(line.startswith("z-gyro bias over the flight: +1.20e-03 rad/s (the navigator's mean estimate +2.00e-04")
+               for line in report.lines)

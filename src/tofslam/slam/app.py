@@ -627,7 +627,14 @@ def run_slam(
 
 
 def _report_heading(out: SlamOutput, report: InputReport) -> None:
-    """Log the heading the loop closures had to correct, against the navigator's z-gyro-bias sigma."""
+    """Log the heading the loop closures had to correct, against the navigator's z-gyro-bias sigma.
+
+    With a navigator it also logs the flight's z-gyro bias as the run measured it: the navigator's
+    mean estimate plus the bias it missed (minus the fitted rate), for a gyro calibration. Measured
+    against the simulator's mean bias (the 14 multizone rows): 0.86e-4 rad/s RMS on office-c's 25
+    runs and 0.75e-4 on thesis-2d-physical's 42, where the navigator's mean estimate alone was 6.7e-4
+    and 4.3e-4 off (the simulator's turn-on bias: 8.7e-4).
+    """
     nodes = out.nodes
     drift = heading_drift(np.array([n.stamp_ns for n in nodes], np.int64), np.array([n.pose_local[2] for n in nodes]),
                           out.poses_xy_yaw[:, 2])
@@ -642,7 +649,13 @@ def _report_heading(out: SlamOutput, report: InputReport) -> None:
         return
     sd = float(nav[STATE_COLUMNS.index("sd_gyro_bias_z_rad_s")])
     ratio = abs(drift.rate_rad_s) / sd if sd > 0 else float("inf")
+    k = STATE_COLUMNS.index("gyro_bias_z_rad_s")
+    est = float(np.mean([n.navigator[k] for n in nodes if n.navigator is not None]))
+    flight_bias = est - drift.rate_rad_s
+    report.values["z_gyro_bias_rad_s"] = flight_bias
     report.lines.append(line + f"; as a z-gyro bias the navigator missed, {ratio:.1f} times its stated sigma ({sd:.2g} rad/s)")
+    report.lines.append(f"z-gyro bias over the flight: {flight_bias:+.2e} rad/s (the navigator's mean estimate {est:+.2e} "
+                        f"plus the bias it missed)")
     if ratio > 3.0:
         report.warn(f"the local heading drifted at {math.degrees(drift.rate_rad_s):+.4f} deg/s against the loop closures, "
                     f"{ratio:.0f} sigma of the navigator's z-gyro bias: its bias estimate was off, and the local maps "
